@@ -6,6 +6,8 @@ pub mod calibrate;
 pub mod calibrate_report;
 pub mod montecarlo;
 pub mod montecarlo_report;
+pub mod report_request;
 pub mod selection;
+pub mod selection_page;
 pub mod selection_report;
 pub mod strapdown;

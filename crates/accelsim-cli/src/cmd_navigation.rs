@@ -13,6 +13,7 @@ use accelsim::analysis::selection_report::{
 use accelsim::analysis::strapdown::{NavConfig, Vertical};
 use accelsim::model::params::Params;
 use accelsim::spec::units::{Dimension, STANDARD_GRAVITY_MPS2};
+use accelsim::spec::Spec;
 use accelsim::world::gravity::GravityModel;
 use anyhow::{anyhow, bail, Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -346,27 +347,31 @@ fn plan(parts: Vec<(String, f64)>, cfg: &SelectionConfig, budget: bool) -> Resul
     })
 }
 
-/// `compare` with navigation requirements: the decision table.
-#[allow(clippy::too_many_arguments)]
-pub fn compare(
+/// A navigation comparison ready to run: the requirements, the settings, each candidate
+/// at its own rate (None: it cannot navigate) and the work, checked before any simulation.
+pub(crate) struct NavComparison {
+    pub(crate) reqs: Vec<NavRequirement>,
+    pub(crate) base: SelectionConfig,
+    pub(crate) work: Work,
+    parts: Vec<(Spec, Option<(Params, SelectionConfig)>)>,
+    s: Setup,
+    att: Box<dyn Fn(f64) -> Rotation3<f64> + Sync>,
+}
+
+/// One candidate's run: its spec, and when it can navigate its parameters, settings and
+/// members.
+pub(crate) struct PartRun {
+    pub(crate) spec: Spec,
+    pub(crate) run: Option<(Params, SelectionConfig, Vec<NavMember>)>,
+}
+
+/// Reads the candidates and the requirements of `compare` with navigation requirements.
+pub(crate) fn prepare(
     names: &[String],
     run: &RunArgs,
     nav: &NavArgs,
     tilt: Option<&str>,
-    format: &str,
-    plot_path: Option<&PathBuf>,
-) -> Result<()> {
-    // [outputs] The plot checked (and against the inputs) before any work.
-    let mut outputs_plan = crate::outputs::Plan::new();
-    for n in names {
-        outputs_plan.input("PART", Path::new(n));
-    }
-    if let Some(p) = &run.scenario {
-        outputs_plan.input("--scenario", p);
-    }
-    if let Some(p) = plot_path {
-        outputs_plan.output("--plot", p, &["png", "svg"])?;
-    }
+) -> Result<NavComparison> {
     let s = setup(run)?;
     let duration = run
         .duration
@@ -404,64 +409,117 @@ pub fn compare(
         &base,
         nav.budget,
     )?;
-    if run.dry_run {
-        return work.dry_run(run, "compare");
-    }
-    work.check(run, "compare")?;
-    let threads = crate::limits::threads(run.threads);
-    let mut rows = Vec::new();
-    let mut rates = Vec::new();
-    for (spec, at_rate) in parts {
-        let Some((params, cfg)) = at_rate else {
+    Ok(NavComparison {
+        reqs,
+        base,
+        work,
+        parts,
+        s,
+        att,
+    })
+}
+
+impl NavComparison {
+    /// Runs every candidate (with a trace point every `trace_every_s` of mission when
+    /// given): the decision table and the runs, in the order of the candidates.
+    pub(crate) fn execute(
+        self,
+        run: &RunArgs,
+        nav: &NavArgs,
+        trace_every_s: Option<f64>,
+    ) -> Result<(DecisionTable, Vec<PartRun>)> {
+        let threads = crate::limits::threads(run.threads);
+        let (s, att) = (&self.s, &*self.att);
+        let mut rows = Vec::new();
+        let mut runs = Vec::new();
+        let mut rates = Vec::new();
+        for (spec, at_rate) in self.parts {
+            let Some((params, mut cfg)) = at_rate else {
+                eprintln!(
+                    "{}: fewer than three axes, cannot navigate (n/a)",
+                    spec.name
+                );
+                rows.push(DecisionRow {
+                    part: spec.name.clone(),
+                    p_all: None,
+                    per: Vec::new(),
+                    budget: None,
+                });
+                runs.push(PartRun { spec, run: None });
+                continue;
+            };
+            cfg.nav.trace_every_s = trace_every_s;
+            rates.push(cfg.mc.rate_hz);
+            let t0 = std::time::Instant::now();
+            let members = with_threads(threads, || simulate(&params, s, att, &cfg, &spec.name))??;
+            let (p_all, per) = assess(&members, &self.reqs);
+            let budget = if nav.budget {
+                Some(with_threads(threads, || {
+                    budget_of(&params, s, att, &cfg, &self.reqs[0], &members)
+                })??)
+            } else {
+                None
+            };
             eprintln!(
-                "{}: fewer than three axes, cannot navigate (n/a)",
-                spec.name
+                "{}: {} members at {} Hz in {:.1} s",
+                spec.name,
+                members.len(),
+                cfg.mc.rate_hz,
+                t0.elapsed().as_secs_f64()
             );
             rows.push(DecisionRow {
                 part: spec.name.clone(),
-                p_all: None,
-                per: Vec::new(),
-                budget: None,
+                p_all: Some(p_all),
+                per,
+                budget,
             });
-            continue;
-        };
-        rates.push(cfg.mc.rate_hz);
-        let t0 = std::time::Instant::now();
-        let members = with_threads(threads, || simulate(&params, &s, &*att, &cfg, &spec.name))??;
-        let (p_all, per) = assess(&members, &reqs);
-        let budget = if nav.budget {
-            Some(with_threads(threads, || {
-                budget_of(&params, &s, &*att, &cfg, &reqs[0], &members)
-            })??)
-        } else {
-            None
-        };
-        eprintln!(
-            "{}: {} members at {} Hz in {:.1} s",
-            spec.name,
-            members.len(),
-            cfg.mc.rate_hz,
-            t0.elapsed().as_secs_f64()
-        );
-        rows.push(DecisionRow {
-            part: spec.name.clone(),
-            p_all: Some(p_all),
-            per,
-            budget,
-        });
+            runs.push(PartRun {
+                spec,
+                run: Some((params, cfg, members)),
+            });
+        }
+        let mut settings = describe(&self.base);
+        if rates.iter().any(|&x| x != self.base.mc.rate_hz) {
+            settings = settings.replacen(
+                &format!(" at {} Hz", self.base.mc.rate_hz),
+                &format!(
+                    " at each part's rate (a digital part at its lowest ODR ≥ {} Hz)",
+                    self.base.mc.rate_hz
+                ),
+                1,
+            );
+        }
+        let table = DecisionTable::new(rows, self.reqs, settings, self.base.mc.members, nav.budget);
+        Ok((table, runs))
     }
-    let mut settings = describe(&base);
-    if rates.iter().any(|&x| x != base.mc.rate_hz) {
-        settings = settings.replacen(
-            &format!(" at {} Hz", base.mc.rate_hz),
-            &format!(
-                " at each part's rate (a digital part at its lowest ODR ≥ {} Hz)",
-                base.mc.rate_hz
-            ),
-            1,
-        );
+}
+
+/// `compare` with navigation requirements: the decision table.
+pub fn compare(
+    names: &[String],
+    run: &RunArgs,
+    nav: &NavArgs,
+    tilt: Option<&str>,
+    format: &str,
+    plot_path: Option<&PathBuf>,
+) -> Result<()> {
+    // [outputs] The plot checked (and against the inputs) before any work.
+    let mut outputs_plan = crate::outputs::Plan::new();
+    for n in names {
+        outputs_plan.input("PART", Path::new(n));
     }
-    let table = DecisionTable::new(rows, reqs, settings, base.mc.members, nav.budget);
+    if let Some(p) = &run.scenario {
+        outputs_plan.input("--scenario", p);
+    }
+    if let Some(p) = plot_path {
+        outputs_plan.output("--plot", p, &["png", "svg"])?;
+    }
+    let comparison = prepare(names, run, nav, tilt)?;
+    if run.dry_run {
+        return comparison.work.dry_run(run, "compare");
+    }
+    comparison.work.check(run, "compare")?;
+    let (table, _) = comparison.execute(run, nav, None)?;
     let out = match format {
         "json" => serde_json::to_string_pretty(&table)? + "\n",
         "csv" => format!("{}\n{}", table.heading(), table.table().to_csv()),
@@ -471,7 +529,7 @@ pub fn compare(
     // [outputs] The ranking plot staged, the table printed, then the plot put in place.
     let mut outs = crate::outputs::Outputs::new();
     if let Some(path) = plot_path {
-        let bytes = draw_plot(path, &table)?;
+        let bytes = ranking_plot(path, &table)?;
         outs.put(path, &bytes, format!("plotted to {}", path.display()))?;
     }
     out!("{out}");
@@ -480,7 +538,7 @@ pub fn compare(
 }
 
 /// The ranking plot: each requirement's percentile per part against its limit.
-fn draw_plot(path: &Path, table: &DecisionTable) -> Result<Vec<u8>> {
+pub(crate) fn ranking_plot(path: &Path, table: &DecisionTable) -> Result<Vec<u8>> {
     let (reqs, rows, members) = (&table.requirements, &table.rows, table.members);
     {
         let reqs_plot: Vec<plot::ranking::RankRequirement> = reqs

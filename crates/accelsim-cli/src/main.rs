@@ -14,10 +14,12 @@ mod cmd_gravity;
 mod cmd_montecarlo;
 mod cmd_navigation;
 mod cmd_parts;
+mod cmd_report;
 mod cmd_reproduce;
 mod cmd_simulate;
 mod limits;
 mod plot;
+mod report_html;
 
 use clap::{Parser, Subcommand};
 
@@ -44,6 +46,7 @@ enum Command {
     Calibrate(Box<cmd_calibrate::Args>),
     Montecarlo(Box<cmd_montecarlo::Args>),
     Compare(Box<cmd_montecarlo::CompareArgs>),
+    Report(Box<cmd_report::Args>),
 }
 
 fn main() {
@@ -60,6 +63,7 @@ fn main() {
         Command::Calibrate(a) => cmd_calibrate::run(*a),
         Command::Montecarlo(a) => cmd_montecarlo::run(*a),
         Command::Compare(a) => cmd_montecarlo::compare(*a),
+        Command::Report(a) => cmd_report::run(*a),
     };
     // Exit status: 0 done (also when a reader of standard output closed it early, as
     // `| head` does), 1 an output could not be written, 2 the command was refused for its

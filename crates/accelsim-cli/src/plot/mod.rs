@@ -8,6 +8,7 @@
 pub mod allan;
 pub mod calibrate;
 pub mod ranking;
+pub mod report;
 pub mod reproduce;
 
 use std::path::Path;

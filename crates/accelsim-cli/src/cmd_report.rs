@@ -427,7 +427,7 @@ fn assemble(
             command: format!("accelsim parts show {} --sources", sh(p)),
         });
     }
-    let notes = runs
+    let mut notes: Vec<String> = runs
         .iter()
         .filter(|r| r.run.is_none())
         .map(|r| {
@@ -437,6 +437,12 @@ fn assemble(
             )
         })
         .collect();
+    notes.push(
+        "A figure a spec file does not give is taken as perfect (zero), as `compare` does with \
+         navigation requirements: such a part reads optimistic. Each part's figures, and those \
+         its datasheet does not give, are listed under *Sources*."
+            .into(),
+    );
     Ok(Report {
         title: req.title.clone(),
         request_file: req.file.clone(),
@@ -513,6 +519,12 @@ fn budget_figure(report: &Report) -> Result<Vec<u8>> {
         .requirements
         .first()
         .ok_or_else(|| anyhow!("no requirement"))?;
+    let unit = match req.metric {
+        NavMetric::HorizontalPosition => "m",
+        NavMetric::HorizontalVelocity => "m/s",
+        NavMetric::Tilt | NavMetric::Levelling => "°",
+    };
+    let sig = accelsim::analysis::allan_report::sig;
     let bars: Vec<plot::report::BudgetBar> = report
         .finalists
         .iter()
@@ -528,10 +540,10 @@ fn budget_figure(report: &Report) -> Result<Vec<u8>> {
             Some(plot::report::BudgetBar {
                 part: format!("{}. {}", f.rank, f.part),
                 note: format!(
-                    "rms with every term on {}, p{:.0} {} (additivity {:.2})",
-                    accelsim::analysis::allan_report::sig(b.mean_square_all.sqrt(), 4),
+                    "rms with every term on {} {unit}, p{:.0} {} {unit}; additivity Σ s / mean square {:.2}",
+                    sig(b.mean_square_all.sqrt(), 4),
                     100.0 * req.percentile,
-                    accelsim::analysis::allan_report::sig(p, 4),
+                    sig(p, 4),
                     b.additivity
                 ),
                 shares: b.lines.iter().map(|l| (l.term.clone(), l.share)).collect(),

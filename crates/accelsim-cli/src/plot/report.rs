@@ -77,7 +77,7 @@ impl Painter for BudgetPainter<'_> {
             chart
                 .draw_series([Text::new(
                     bar.note.clone(),
-                    (0.0, y + 0.9),
+                    (0.004, y + 0.9),
                     ("sans-serif", 13).into_font(),
                 )])
                 .map_err(e)?;

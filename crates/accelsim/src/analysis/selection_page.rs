@@ -335,9 +335,9 @@ fn finalist_markdown(o: &mut String, f: &Finalist, reqs: &[NavRequirement]) {
     if let (Some(t), Some(m), Some(h)) = (e.t_s.last(), e.median.last(), e.high.last()) {
         let _ = writeln!(
             o,
-            "Horizontal position error after {}: median {} m, 97.5th percentile {} m \
+            "Horizontal position error at {:.1} min: median {} m, 97.5th percentile {} m \
              ({} members).",
-            human_time(*t),
+            t / 60.0,
             sig(*m, 3),
             sig(*h, 3),
             e.members

@@ -216,7 +216,11 @@ impl Report {
             "\nRanked by P(meets all), the fraction of members meeting every requirement, then by \
              the first requirement's percentile. ✓: the percentile is within the limit.\n"
         );
-        let _ = writeln!(o, "![ranking]({})\n", self.figures[0]);
+        let _ = writeln!(
+            o,
+            "![Ranking: each requirement's percentile per part against its limit]({})\n",
+            self.figures[0]
+        );
         self.budget_markdown(&mut o);
         for f in &self.finalists {
             finalist_markdown(&mut o, f, &self.table.requirements);
@@ -232,7 +236,7 @@ impl Report {
         let _ = writeln!(
             o,
             "## Error budget of {} @ {}\n\nShares of the mean square from one-at-a-time runs \
-             (docs/SELECTION.md, *Error budget*).\n\n![error budget]({})\n",
+             (docs/SELECTION.md, *Error budget*).\n\n![Error budget: shares of the mean square per term, one bar per finalist]({})\n",
             req.metric.name(),
             human_time(req.at_s),
             self.figures[1]
@@ -348,7 +352,7 @@ fn finalist_markdown(o: &mut String, f: &Finalist, reqs: &[NavRequirement]) {
     }
     let _ = writeln!(
         o,
-        "\n![navigation error envelope of {}]({})\n\nAllan deviation of {}:\n\n![Allan deviation of {}]({})\n",
+        "\n![{}: horizontal position error over the mission, median and central 95 % of the members]({})\n\nAllan deviation of {}:\n\n![{}: Allan deviation of the simulated still output, fit and confidence band]({})\n",
         f.part, f.figures[0], f.allan_record, f.part, f.figures[1]
     );
     o.push_str(&allan_table(&f.allan).to_markdown());

@@ -339,7 +339,7 @@ fn finalist_markdown(o: &mut String, f: &Finalist, reqs: &[NavRequirement]) {
     if let (Some(t), Some(m), Some(h)) = (e.t_s.last(), e.median.last(), e.high.last()) {
         let _ = writeln!(
             o,
-            "Horizontal position error at {:.1} min: median {} m, 97.5th percentile {} m \
+            "Horizontal position error at {:.2} min: median {} m, 97.5th percentile {} m \
              ({} members).",
             t / 60.0,
             sig(*m, 3),

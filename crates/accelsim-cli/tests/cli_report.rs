@@ -1,6 +1,7 @@
 //! `accelsim report`, through the binary: the files, the commands it prints reproducing its
 //! numbers, refused inputs, and the HTML page rendered by a headless Chromium (skipped, with
-//! the reason printed, when no Chromium is installed).
+//! the reason printed, when no Chromium is installed — unless `ACCELSIM_REQUIRE_CHROMIUM` is
+//! set, as CI does, when it fails instead).
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -269,6 +270,11 @@ fn images_loaded(dom: &str) -> Option<(usize, usize)> {
 #[test]
 fn the_page_renders_in_a_headless_browser() {
     let Some(chrome) = chromium() else {
+        // CI sets this so that a missing browser fails rather than skips.
+        assert!(
+            std::env::var_os("ACCELSIM_REQUIRE_CHROMIUM").is_none(),
+            "ACCELSIM_REQUIRE_CHROMIUM is set but no chromium is on PATH (or in $CHROMIUM)"
+        );
         eprintln!("skipped: no chromium on PATH (install it, e.g. `apt-get install -y chromium`, or set CHROMIUM)");
         return;
     };

@@ -3,7 +3,8 @@
 #
 #   scripts/fuzz.sh [SECONDS] [TARGET…]     (default: 60 s each, every target)
 #
-# Targets (fuzz/fuzz_targets/): spec, scenario, trajectory, temperature, recording_csv, npy.
+# Targets (fuzz/fuzz_targets/): spec, scenario, trajectory, temperature, recording_csv, npy,
+# report_request.
 # Each checks that its reader returns an error or a valid result (finite, bounded values),
 # never panics, hangs or runs out of memory. Works on the stable toolchain: cargo-fuzz's
 # nightly-only flags are let through with RUSTC_BOOTSTRAP=1, and no sanitizer is used
@@ -17,7 +18,7 @@ cd "$(dirname "$0")/.."
 secs="${1:-60}"
 shift || true
 targets=("$@")
-[ ${#targets[@]} -eq 0 ] && targets=(spec scenario trajectory temperature recording_csv npy)
+[ ${#targets[@]} -eq 0 ] && targets=(spec scenario trajectory temperature recording_csv npy report_request)
 
 if ! cargo fuzz --version >/dev/null 2>&1; then
   cargo install cargo-fuzz --locked
@@ -36,6 +37,8 @@ seed() { # seed TARGET: copy matching files into the target's corpus
     trajectory) cp -n "$bad"/traj-*.csv "$dir" 2>/dev/null || true ;;
     temperature) cp -n "$bad"/temp-*.csv "$dir" 2>/dev/null || true ;;
     recording_csv) for f in "$bad"/rec-*.csv; do [ -e "$f" ] && { printf '\0' | cat - "$f" > "$dir/$(basename "$f")"; }; done ;;
+    report_request) cp -n examples/report/*.toml "$dir" 2>/dev/null || true
+                    cp -n "$bad"/req-*.toml "$dir" 2>/dev/null || true ;;
     npy) for f in "$bad"/*.npy; do [ -e "$f" ] && tail -c +7 "$f" > "$dir/$(basename "$f")"; done ;;
   esac
 }

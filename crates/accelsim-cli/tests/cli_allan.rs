@@ -3,74 +3,15 @@
 
 use std::fs;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
-const BIN: &str = env!("CARGO_BIN_EXE_accelsim");
+mod common;
+use common::{fails_in, number_after, ok_in};
 
 fn fixture() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../accelsim/tests/fixtures/mpu6050-static-100hz.csv")
         .canonicalize()
         .expect("fixture present")
-}
-
-fn run_in(dir: &Path, args: &[&str]) -> Output {
-    Command::new(BIN)
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .unwrap_or_else(|e| panic!("cannot run {BIN}: {e}"))
-}
-
-fn text(b: &[u8]) -> String {
-    String::from_utf8_lossy(b).into_owned()
-}
-
-fn ok_in(dir: &Path, args: &[&str]) -> String {
-    let o = run_in(dir, args);
-    assert!(
-        o.status.success(),
-        "`accelsim {}` failed: {}",
-        args.join(" "),
-        text(&o.stderr)
-    );
-    assert!(!text(&o.stderr).contains("panicked"));
-    text(&o.stdout)
-}
-
-/// Runs a command that must fail; returns stderr, after checking it did not panic and
-/// that the directory holds nothing but `keep`.
-fn fails_in(dir: &Path, args: &[&str], keep: &[&str]) -> String {
-    let o = run_in(dir, args);
-    let e = text(&o.stderr);
-    assert!(
-        !o.status.success(),
-        "`accelsim {}` succeeded",
-        args.join(" ")
-    );
-    assert!(!e.contains("panicked"), "panic: {e}");
-    let mut left: Vec<String> = fs::read_dir(dir)
-        .unwrap()
-        .map(|d| d.unwrap().file_name().to_string_lossy().into_owned())
-        .filter(|n| !keep.contains(&n.as_str()))
-        .collect();
-    left.sort();
-    assert!(left.is_empty(), "left behind: {left:?} (stderr: {e})");
-    e
-}
-
-/// The number after `label` up to the next space, e.g. the density after "convention): ".
-fn number_after(s: &str, label: &str) -> f64 {
-    let at = s
-        .find(label)
-        .unwrap_or_else(|| panic!("`{label}` not in:\n{s}"))
-        + label.len();
-    s[at..]
-        .split_whitespace()
-        .next()
-        .unwrap()
-        .parse()
-        .unwrap_or_else(|e| panic!("after `{label}`: {e}"))
 }
 
 const NU_LABEL: &str = "white noise density ν (one-sided, datasheet convention): ";

@@ -4,11 +4,11 @@
 
 use std::fs;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
 use accelsim::analysis::calibrate::ParamsFile;
 
-const BIN: &str = env!("CARGO_BIN_EXE_accelsim");
+mod common;
+use common::number_after;
 
 fn fixture() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -17,64 +17,14 @@ fn fixture() -> PathBuf {
         .expect("fixture present")
 }
 
-fn run_in(dir: &Path, args: &[&str]) -> Output {
-    Command::new(BIN)
-        .arg("calibrate")
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .unwrap_or_else(|e| panic!("cannot run {BIN}: {e}"))
-}
-
-fn text(b: &[u8]) -> String {
-    String::from_utf8_lossy(b).into_owned()
-}
-
+/// `accelsim calibrate ARGS`, which must succeed; its stdout.
 fn ok_in(dir: &Path, args: &[&str]) -> String {
-    let o = run_in(dir, args);
-    assert!(
-        o.status.success(),
-        "`accelsim calibrate {}` failed: {}",
-        args.join(" "),
-        text(&o.stderr)
-    );
-    assert!(!text(&o.stderr).contains("panicked"));
-    text(&o.stdout)
+    common::ok_in(dir, &[&["calibrate"], args].concat())
 }
 
-/// Runs a command that must fail; returns stderr, after checking it did not panic and
-/// that the directory holds nothing but `keep`.
+/// `accelsim calibrate ARGS`, which must fail leaving only `keep` in `dir`; its stderr.
 fn fails_in(dir: &Path, args: &[&str], keep: &[&str]) -> String {
-    let o = run_in(dir, args);
-    let e = text(&o.stderr);
-    assert!(
-        !o.status.success(),
-        "`accelsim calibrate {}` succeeded",
-        args.join(" ")
-    );
-    assert!(!e.contains("panicked"), "panic: {e}");
-    let mut left: Vec<String> = fs::read_dir(dir)
-        .unwrap()
-        .map(|d| d.unwrap().file_name().to_string_lossy().into_owned())
-        .filter(|n| !keep.contains(&n.as_str()))
-        .collect();
-    left.sort();
-    assert!(left.is_empty(), "left behind: {left:?} (stderr: {e})");
-    e
-}
-
-/// The number after `label`, e.g. the std after "before: mean …, std ".
-fn number_after(s: &str, label: &str) -> f64 {
-    let at = s
-        .find(label)
-        .unwrap_or_else(|| panic!("`{label}` not in:\n{s}"))
-        + label.len();
-    s[at..]
-        .split(|c: char| c.is_whitespace() || c == ',')
-        .next()
-        .unwrap()
-        .parse()
-        .unwrap_or_else(|e| panic!("after `{label}`: {e}"))
+    common::fails_in(dir, &[&["calibrate"], args].concat(), keep)
 }
 
 #[test]

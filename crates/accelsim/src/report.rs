@@ -36,6 +36,35 @@ impl Table {
         }
     }
 
+    /// The header and the rows as plain text, each column right-aligned to its widest cell
+    /// (width in characters), columns two spaces apart, one line per row.
+    pub fn to_aligned_text(&self) -> String {
+        let widths: Vec<usize> = (0..self.columns.len())
+            .map(|c| {
+                self.rows
+                    .iter()
+                    .filter_map(|l| l.get(c))
+                    .chain([&self.columns[c]])
+                    .map(|x| x.chars().count())
+                    .max()
+                    .unwrap_or(0)
+            })
+            .collect();
+        let line = |l: &[String]| {
+            l.iter()
+                .zip(&widths)
+                .map(|(x, w)| format!("{x:>w$}"))
+                .collect::<Vec<_>>()
+                .join("  ")
+                + "\n"
+        };
+        let mut out = line(&self.columns);
+        for r in &self.rows {
+            out.push_str(&line(r));
+        }
+        out
+    }
+
     /// `| a | b |` rows under a header and a `|---|` rule.
     pub fn to_markdown(&self) -> String {
         let line = |cells: &[String]| {
@@ -71,6 +100,12 @@ impl Table {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn aligned_text_right_aligns_each_column_to_its_widest_cell() {
+        let t = Table::new(&["a", "bb"], vec![vec!["100".into(), "x".into()]]);
+        assert_eq!(t.to_aligned_text(), "  a  bb\n100   x\n");
+    }
 
     #[test]
     fn markdown_and_csv_quote_what_they_must() {

@@ -130,36 +130,25 @@ pub fn member<S: Scenario + Clone>(
     let mut sim = Simulator::new(part, scenario.clone(), sim_config(cfg, k))?;
     let dt = 1.0 / cfg.rate_hz;
     let n = sim.len().max(1) as f64;
-    let mut buf = vec![[0.0; 3]; 1024];
     let (mut sum_y, mut sum_f) = ([0.0; 3], [0.0; 3]);
     let (mut sum_e, mut sum_e2) = ([0.0; 3], [0.0; 3]);
     let (mut vel, mut pos) = ([0.0; 3], [0.0; 3]);
     let mut max_f = [0.0f64; 3];
-    loop {
-        let first = sim.position();
-        let got = sim.fill(&mut buf);
-        if got == 0 {
-            break;
-        }
-        for (j, y) in buf[..got].iter().enumerate() {
-            let f = sim
-                .scenario()
-                .specific_force_mps2(sim.time_s(first + j as u64));
-            for i in 0..3 {
-                if !axes.0[i] {
-                    continue;
-                }
-                let e = y[i] - f[i];
-                sum_y[i] += y[i];
-                sum_f[i] += f[i];
-                sum_e[i] += e;
-                sum_e2[i] += e * e;
-                vel[i] += e * dt;
-                pos[i] += vel[i] * dt;
-                max_f[i] = max_f[i].max(((1.0 + c.dk_over_k[i]) * (f[i] + c.b[i])).abs());
+    super::for_each_with_truth(&mut sim, |y, f| {
+        for i in 0..3 {
+            if !axes.0[i] {
+                continue;
             }
+            let e = y[i] - f[i];
+            sum_y[i] += y[i];
+            sum_f[i] += f[i];
+            sum_e[i] += e;
+            sum_e2[i] += e * e;
+            vel[i] += e * dt;
+            pos[i] += vel[i] * dt;
+            max_f[i] = max_f[i].max(((1.0 + c.dk_over_k[i]) * (f[i] + c.b[i])).abs());
         }
-    }
+    });
     let mean = |s: [f64; 3]| s.map(|x| x / n);
     let (my, mf, me) = (mean(sum_y), mean(sum_f), mean(sum_e));
     let tilt = |v: [f64; 3]| {

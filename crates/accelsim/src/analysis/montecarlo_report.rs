@@ -370,30 +370,8 @@ impl Ranking {
 
     /// Heading and a right-aligned text table.
     pub fn to_text(&self) -> String {
-        let t = self.table();
-        let widths: Vec<usize> = (0..t.columns.len())
-            .map(|c| {
-                t.rows
-                    .iter()
-                    .map(|l| l[c].chars().count())
-                    .chain([t.columns[c].chars().count()])
-                    .max()
-                    .unwrap_or(4)
-            })
-            .collect();
-        let line = |l: &[String]| {
-            l.iter()
-                .zip(&widths)
-                .map(|(x, w)| format!("{x:>w$}"))
-                .collect::<Vec<_>>()
-                .join("  ")
-                + "\n"
-        };
         let mut out = self.heading() + "\n";
-        out.push_str(&line(&t.columns));
-        for l in &t.rows {
-            out.push_str(&line(l));
-        }
+        out.push_str(&self.table().to_aligned_text());
         for n in &self.notes {
             out.push_str(&format!("† {n}\n"));
         }

@@ -400,21 +400,10 @@ pub fn member<S: Scenario + Clone>(
         .map_or((nalgebra::Matrix3::identity(), Vector3::zeros()), |c| {
             (c.matrix(), c.bias_mps2)
         });
-    let mut buf = vec![[0.0; 3]; 1024];
-    loop {
-        let first = sim.position();
-        let got = sim.fill(&mut buf);
-        if got == 0 {
-            break;
-        }
-        for (j, y) in buf[..got].iter().enumerate() {
-            let f = sim
-                .scenario()
-                .specific_force_mps2(sim.time_s(first + j as u64));
-            let a = m * (Vector3::new(y[0], y[1], y[2]) - b);
-            nav.push(&[a.x, a.y, a.z], &f);
-        }
-    }
+    super::for_each_with_truth(&mut sim, |y, f| {
+        let a = m * (Vector3::new(y[0], y[1], y[2]) - b);
+        nav.push(&[a.x, a.y, a.z], &f);
+    });
     Ok(NavMember {
         index: k,
         operating_c,

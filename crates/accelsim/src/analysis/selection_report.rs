@@ -117,30 +117,7 @@ impl DecisionTable {
 
     /// The heading and the table with right-aligned columns.
     pub fn to_text(&self) -> String {
-        let t = self.table();
-        let widths: Vec<usize> = (0..t.columns.len())
-            .map(|c| {
-                t.rows
-                    .iter()
-                    .map(|l| l[c].chars().count())
-                    .chain([t.columns[c].chars().count()])
-                    .max()
-                    .unwrap_or(4)
-            })
-            .collect();
-        let line = |l: &[String]| {
-            l.iter()
-                .zip(&widths)
-                .map(|(x, w)| format!("{x:>w$}"))
-                .collect::<Vec<_>>()
-                .join("  ")
-        };
-        let mut out = format!("{}\n{}\n", self.heading(), line(&t.columns));
-        for l in &t.rows {
-            out.push_str(&line(l));
-            out.push('\n');
-        }
-        out
+        format!("{}\n{}", self.heading(), self.table().to_aligned_text())
     }
 }
 

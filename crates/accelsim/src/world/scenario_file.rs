@@ -278,6 +278,46 @@ pub fn parse_scenario(
     })
 }
 
+/// One `[[segment]]` table being read: the context for its fields' errors.
+struct SegCx<'a> {
+    cx: &'a Ctx<'a>,
+    seg: &'a Spanned<RawSegment>,
+    /// 0-based index of the table.
+    k: usize,
+    kind: &'a str,
+}
+
+impl SegCx<'_> {
+    fn raw(&self) -> &RawSegment {
+        self.seg.get_ref()
+    }
+    /// `segment[k+1].name`.
+    fn f(&self, name: &str) -> String {
+        format!("segment[{}].{name}", self.k + 1)
+    }
+    /// A field this kind requires.
+    fn need<'b, T>(
+        &self,
+        v: &'b Option<Spanned<T>>,
+        name: &str,
+    ) -> Result<&'b Spanned<T>, ScenarioError> {
+        self.cx.need(v, self.seg, &self.f(name), self.kind)
+    }
+    /// `duration`, required and positive.
+    fn duration(&self) -> Result<f64, ScenarioError> {
+        self.cx.positive(
+            self.need(&self.raw().duration, "duration")?,
+            &self.f("duration"),
+            Dimension::Time,
+        )
+    }
+    /// `axis`, required.
+    fn axis(&self) -> Result<Unit<Vector3<f64>>, ScenarioError> {
+        self.cx
+            .axis(self.need(&self.raw().axis, "axis")?, &self.f("axis"))
+    }
+}
+
 /// The segments of `[[segment]]` number k + 1 (a generator gives several).
 fn parse_segment(
     cx: &Ctx,
@@ -288,122 +328,220 @@ fn parse_segment(
     g: f64,
     before: &[Segment],
 ) -> Result<Vec<Segment>, ScenarioError> {
-    let mut out = Vec::new();
-    let r = seg.get_ref();
-    let f = |name: &str| format!("segment[{}].{name}", k + 1);
-    let kind = r.kind.get_ref().as_str();
-    let dur = |cx: &Ctx| -> Result<f64, ScenarioError> {
-        cx.positive(
-            cx.need(&r.duration, seg, &f("duration"), kind)?,
-            &f("duration"),
-            Dimension::Time,
-        )
+    let s = SegCx {
+        cx,
+        seg,
+        k,
+        kind: seg.get_ref().kind.get_ref().as_str(),
     };
-    match kind {
-        "still" => {
-            let orientation = match &r.orientation {
-                Some(o) => {
-                    let v = cx.vec3(o, &f("orientation"))?;
-                    Some(Orientation { roll_deg: v.x, pitch_deg: v.y, yaw_deg: v.z })
-                }
-                None => None,
-            };
-            out.push(Segment::Still { orientation, duration_s: dur(cx)? });
-        }
-        "rotate" => {
-            let axis = cx.axis(cx.need(&r.axis, seg, &f("axis"), kind)?, &f("axis"))?;
-            let rate = cx.bounded(cx.need(&r.rate, seg, &f("rate"), kind)?, &f("rate"), Dimension::AngularRate, MAX_RATE_RAD_S, "rad/s")?;
-            let lever = match &r.lever_arm {
-                Some(v) => {
-                    let l = cx.vec3(v, &f("lever_arm"))?;
-                    let centripetal = rate * rate * l.norm();
-                    if centripetal.is_nan() || centripetal > MAX_ABS_ACCEL_MPS2 {
-                        return Err(cx.err(v.span(), &f("lever_arm"), format!("ω²·|r| = {centripetal:e} m/s² is beyond the valid range ±{MAX_ABS_ACCEL_MPS2:e} m/s² (about 10⁸ g): shorten the lever arm or lower the rate")));
-                    }
-                    l
-                }
-                None => Vector3::zeros(),
-            };
-            out.push(Segment::Rotate { axis, rate_rad_s: rate, duration_s: dur(cx)?, lever_arm_m: lever });
-        }
-        "sine" => {
-            let axis = cx.axis(cx.need(&r.axis, seg, &f("axis"), kind)?, &f("axis"))?;
-            let amplitude_mps2 = cx.bounded(cx.need(&r.amplitude, seg, &f("amplitude"), kind)?, &f("amplitude"), Dimension::Acceleration, MAX_ABS_ACCEL_MPS2, "m/s²")?;
-            let fr = cx.need(&r.frequency, seg, &f("frequency"), kind)?;
-            let frequency_hz = cx.positive(fr, &f("frequency"), Dimension::Frequency)?;
-            cx.bounded(fr, &f("frequency"), Dimension::Frequency, MAX_FREQUENCY_HZ, "Hz")?;
-            let phase_rad = match &r.phase {
-                Some(p) => cx.qty(p, &f("phase"), Dimension::Angle)?,
-                None => 0.0,
-            };
-            out.push(Segment::Sine { axis, amplitude_mps2, frequency_hz, phase_rad, duration_s: dur(cx)? });
-        }
-        "random" => {
-            let axis = cx.axis(cx.need(&r.axis, seg, &f("axis"), kind)?, &f("axis"))?;
-            let psd_raw = cx.need(&r.psd, seg, &f("psd"), kind)?;
-            let mut psd = Vec::new();
-            for (fr, lv) in psd_raw.get_ref() {
-                let freq = cx.positive(fr, &f("psd"), Dimension::Frequency)?;
-                cx.bounded(fr, &f("psd"), Dimension::Frequency, MAX_FREQUENCY_HZ, "Hz")?;
-                psd.push((freq, cx.positive(lv, &f("psd"), Dimension::AccelerationPsd)?));
-            }
-            let n = match &r.tones {
-                Some(t) if (8..=4096).contains(t.get_ref()) => *t.get_ref() as usize,
-                Some(t) => return Err(cx.err(t.span(), &f("tones"), "valid are 8 … 4096 tones")),
-                None => 256,
-            };
-            let tones = random_tones(&psd, n, seed.wrapping_add(k as u64)).map_err(|e| cx.err(psd_raw.span(), &f("psd"), e.to_string()))?;
-            let peak: f64 = tones.iter().map(|t| t.1).sum();
-            if peak.is_nan() || peak > MAX_ABS_ACCEL_MPS2 {
-                return Err(cx.err(psd_raw.span(), &f("psd"), format!("the tones' peak {peak:e} m/s² is beyond the valid range ±{MAX_ABS_ACCEL_MPS2:e} m/s² (about 10⁸ g): lower the levels")));
-            }
-            out.push(Segment::Random { axis, tones, duration_s: dur(cx)? });
-        }
-        "six_position" | "tumble" => {
-            let hold = cx.positive(cx.need(&r.hold, seg, &f("hold"), kind)?, &f("hold"), Dimension::Time)?;
-            let mv = match &r.move_ {
-                Some(m) => {
-                    let x = cx.qty(m, &f("move"), Dimension::Time)?;
-                    if !(x.is_finite() && x >= 0.0) {
-                        return Err(cx.err(m.span(), &f("move"), format!("must be 0 s or longer, finite (got `{}`); 0 s jumps between poses", m.get_ref())));
-                    }
-                    x
-                }
-                None => 0.0,
-            };
-            if kind == "tumble" {
-                let p = cx.need(&r.poses, seg, &f("poses"), kind)?;
-                if !(2..=10_000).contains(p.get_ref()) {
-                    return Err(cx.err(p.span(), &f("poses"), "valid are 2 … 10000 poses"));
-                }
-            }
-            let poses = generator_poses(kind, r, seed.wrapping_add(k as u64));
-            // From wherever the previous segments left the sensor to the first pose:
-            // the same constant-rate move as between poses (no jump at the start).
-            if let Some(first) = poses.first() {
-                if let Some(m) = move_between(&attitude_after(before), &first.rotation(), mv) {
-                    out.push(m);
-                }
-            }
-            out.extend(pose_sequence(&poses, hold, mv));
-        }
-        "trajectory" => {
-            let name = cx.need(&r.file, seg, &f("file"), kind)?;
-            let path = Path::new(file).parent().unwrap_or(Path::new(".")).join(name.get_ref());
-            let body = crate::files::read_to_string_capped(&path, crate::files::TRAJECTORY_LIMIT).map_err(|e| cx.err(name.span(), &f("file"), format!("cannot read {}: {e}", path.display())))?;
-            out.push(Segment::Trajectory(parse_trajectory(&body, &path.display().to_string(), g)?));
-        }
+    let seed = seed.wrapping_add(k as u64);
+    Ok(match s.kind {
+        "still" => vec![still_segment(&s)?],
+        "rotate" => vec![rotate_segment(&s)?],
+        "sine" => vec![sine_segment(&s)?],
+        "random" => vec![random_segment(&s, seed)?],
+        "six_position" | "tumble" => pose_segments(&s, seed, before)?,
+        "trajectory" => vec![trajectory_segment(&s, file, g)?],
         other => {
             return Err(cx.err(
-                r.kind.span(),
-                &f("kind"),
+                s.raw().kind.span(),
+                &s.f("kind"),
                 format!("`{other}`: valid kinds are still, rotate, sine, random, six_position, tumble, trajectory"),
             ))
         }
+    })
+}
+
+/// `kind = "still"`: an optional orientation held for the duration.
+fn still_segment(s: &SegCx) -> Result<Segment, ScenarioError> {
+    let orientation = match &s.raw().orientation {
+        Some(o) => {
+            let v = s.cx.vec3(o, &s.f("orientation"))?;
+            Some(Orientation {
+                roll_deg: v.x,
+                pitch_deg: v.y,
+                yaw_deg: v.z,
+            })
+        }
+        None => None,
+    };
+    Ok(Segment::Still {
+        orientation,
+        duration_s: s.duration()?,
+    })
+}
+
+/// `kind = "rotate"`: constant rate ω about an axis, with an optional lever arm r whose
+/// centripetal term ω²·|r| must stay within the acceleration sanity bound.
+fn rotate_segment(s: &SegCx) -> Result<Segment, ScenarioError> {
+    let r = s.raw();
+    let axis = s.axis()?;
+    let rate = s.cx.bounded(
+        s.need(&r.rate, "rate")?,
+        &s.f("rate"),
+        Dimension::AngularRate,
+        MAX_RATE_RAD_S,
+        "rad/s",
+    )?;
+    let lever = match &r.lever_arm {
+        Some(v) => {
+            let l = s.cx.vec3(v, &s.f("lever_arm"))?;
+            let centripetal = rate * rate * l.norm();
+            if centripetal.is_nan() || centripetal > MAX_ABS_ACCEL_MPS2 {
+                return Err(s.cx.err(v.span(), &s.f("lever_arm"), format!("ω²·|r| = {centripetal:e} m/s² is beyond the valid range ±{MAX_ABS_ACCEL_MPS2:e} m/s² (about 10⁸ g): shorten the lever arm or lower the rate")));
+            }
+            l
+        }
+        None => Vector3::zeros(),
+    };
+    Ok(Segment::Rotate {
+        axis,
+        rate_rad_s: rate,
+        duration_s: s.duration()?,
+        lever_arm_m: lever,
+    })
+}
+
+/// `kind = "sine"`: a·sin(2π·f·t + φ) along an axis.
+fn sine_segment(s: &SegCx) -> Result<Segment, ScenarioError> {
+    let r = s.raw();
+    let axis = s.axis()?;
+    let amplitude_mps2 = s.cx.bounded(
+        s.need(&r.amplitude, "amplitude")?,
+        &s.f("amplitude"),
+        Dimension::Acceleration,
+        MAX_ABS_ACCEL_MPS2,
+        "m/s²",
+    )?;
+    let fr = s.need(&r.frequency, "frequency")?;
+    let frequency_hz = s.cx.positive(fr, &s.f("frequency"), Dimension::Frequency)?;
+    s.cx.bounded(
+        fr,
+        &s.f("frequency"),
+        Dimension::Frequency,
+        MAX_FREQUENCY_HZ,
+        "Hz",
+    )?;
+    let phase_rad = match &r.phase {
+        Some(p) => s.cx.qty(p, &s.f("phase"), Dimension::Angle)?,
+        None => 0.0,
+    };
+    Ok(Segment::Sine {
+        axis,
+        amplitude_mps2,
+        frequency_hz,
+        phase_rad,
+        duration_s: s.duration()?,
+    })
+}
+
+/// `kind = "random"`: a PSD (breakpoints, log–log interpolated) realised as a sum of
+/// tones with random phases; their peak must stay within the acceleration sanity bound.
+fn random_segment(s: &SegCx, seed: u64) -> Result<Segment, ScenarioError> {
+    let r = s.raw();
+    let axis = s.axis()?;
+    let psd_raw = s.need(&r.psd, "psd")?;
+    let mut psd = Vec::new();
+    for (fr, lv) in psd_raw.get_ref() {
+        let freq = s.cx.positive(fr, &s.f("psd"), Dimension::Frequency)?;
+        s.cx.bounded(
+            fr,
+            &s.f("psd"),
+            Dimension::Frequency,
+            MAX_FREQUENCY_HZ,
+            "Hz",
+        )?;
+        psd.push((
+            freq,
+            s.cx.positive(lv, &s.f("psd"), Dimension::AccelerationPsd)?,
+        ));
     }
+    let n = match &r.tones {
+        Some(t) if (8..=4096).contains(t.get_ref()) => *t.get_ref() as usize,
+        Some(t) => {
+            return Err(s
+                .cx
+                .err(t.span(), &s.f("tones"), "valid are 8 … 4096 tones"))
+        }
+        None => 256,
+    };
+    let tones = random_tones(&psd, n, seed)
+        .map_err(|e| s.cx.err(psd_raw.span(), &s.f("psd"), e.to_string()))?;
+    let peak: f64 = tones.iter().map(|t| t.1).sum();
+    if peak.is_nan() || peak > MAX_ABS_ACCEL_MPS2 {
+        return Err(s.cx.err(psd_raw.span(), &s.f("psd"), format!("the tones' peak {peak:e} m/s² is beyond the valid range ±{MAX_ABS_ACCEL_MPS2:e} m/s² (about 10⁸ g): lower the levels")));
+    }
+    Ok(Segment::Random {
+        axis,
+        tones,
+        duration_s: s.duration()?,
+    })
+}
+
+/// `kind = "six_position" | "tumble"`: the poses, each held, joined by constant-rate moves
+/// (and a move into the first pose from wherever the previous segments left the sensor).
+fn pose_segments(s: &SegCx, seed: u64, before: &[Segment]) -> Result<Vec<Segment>, ScenarioError> {
+    let r = s.raw();
+    let hold =
+        s.cx.positive(s.need(&r.hold, "hold")?, &s.f("hold"), Dimension::Time)?;
+    let mv = match &r.move_ {
+        Some(m) => {
+            let x = s.cx.qty(m, &s.f("move"), Dimension::Time)?;
+            if !(x.is_finite() && x >= 0.0) {
+                return Err(s.cx.err(
+                    m.span(),
+                    &s.f("move"),
+                    format!(
+                        "must be 0 s or longer, finite (got `{}`); 0 s jumps between poses",
+                        m.get_ref()
+                    ),
+                ));
+            }
+            x
+        }
+        None => 0.0,
+    };
+    if s.kind == "tumble" {
+        let p = s.need(&r.poses, "poses")?;
+        if !(2..=10_000).contains(p.get_ref()) {
+            return Err(s
+                .cx
+                .err(p.span(), &s.f("poses"), "valid are 2 … 10000 poses"));
+        }
+    }
+    let poses = generator_poses(s.kind, r, seed);
+    let mut out = Vec::new();
+    if let Some(first) = poses.first() {
+        if let Some(m) = move_between(&attitude_after(before), &first.rotation(), mv) {
+            out.push(m);
+        }
+    }
+    out.extend(pose_sequence(&poses, hold, mv));
     Ok(out)
 }
 
+/// `kind = "trajectory"`: a trajectory CSV named relative to the scenario file.
+fn trajectory_segment(s: &SegCx, file: &str, g: f64) -> Result<Segment, ScenarioError> {
+    let name = s.need(&s.raw().file, "file")?;
+    let path = Path::new(file)
+        .parent()
+        .unwrap_or(Path::new("."))
+        .join(name.get_ref());
+    let body = crate::files::read_to_string_capped(&path, crate::files::TRAJECTORY_LIMIT).map_err(
+        |e| {
+            s.cx.err(
+                name.span(),
+                &s.f("file"),
+                format!("cannot read {}: {e}", path.display()),
+            )
+        },
+    )?;
+    Ok(Segment::Trajectory(parse_trajectory(
+        &body,
+        &path.display().to_string(),
+        g,
+    )?))
+}
 fn generator_poses(kind: &str, r: &RawSegment, seed: u64) -> Vec<Orientation> {
     if kind == "six_position" {
         crate::world::motion::six_position_poses()
@@ -413,6 +551,171 @@ fn generator_poses(kind: &str, r: &RawSegment, seed: u64) -> Vec<Orientation> {
             seed,
         )
     }
+}
+
+/// Which columns of a trajectory CSV carry the motion, and in which form.
+enum TrajectoryForm {
+    /// Specific force in the sensor frame: columns and the scale to m/s².
+    Force([usize; 3], f64),
+    /// Local-level acceleration (columns, scale) and the attitude as a unit quaternion.
+    AccelQuat([usize; 3], f64, [usize; 4]),
+    /// Local-level acceleration (columns, scale) and the attitude as roll, pitch, yaw (deg).
+    AccelEuler([usize; 3], f64, [usize; 3]),
+}
+
+impl TrajectoryForm {
+    /// The three columns whose values make the vector (for naming the worst offender).
+    fn vector_columns(&self) -> &[usize; 3] {
+        match self {
+            Self::Force(c, _) | Self::AccelQuat(c, _, _) | Self::AccelEuler(c, _, _) => c,
+        }
+    }
+}
+
+/// A trajectory CSV's header: the column names, the `t_s` column and the motion's form.
+struct TrajectoryHeader {
+    cols: Vec<String>,
+    t_col: usize,
+    form: TrajectoryForm,
+}
+
+/// Reads a trajectory CSV's header line (1-based line `line`).
+fn trajectory_header(
+    header: &str,
+    line: usize,
+    err: &impl Fn(usize, &str, String) -> ScenarioError,
+) -> Result<TrajectoryHeader, ScenarioError> {
+    let cols: Vec<String> = header.split(',').map(|c| c.trim().to_string()).collect();
+    let find = |name: &str| cols.iter().position(|c| c == name);
+    let pick3 = |names: [&str; 3]| -> Option<[usize; 3]> {
+        Some([find(names[0])?, find(names[1])?, find(names[2])?])
+    };
+    let t_col = find("t_s").ok_or_else(|| {
+        err(
+            line,
+            "t_s",
+            format!("no `t_s` column; found: {}", cols.join(", ")),
+        )
+    })?;
+    let accel = pick3(["ax_mps2", "ay_mps2", "az_mps2"])
+        .map(|c| (c, 1.0))
+        .or(pick3(["ax_g", "ay_g", "az_g"]).map(|c| (c, STANDARD_GRAVITY_MPS2)));
+    let form = if let Some(c) = pick3(["fx_mps2", "fy_mps2", "fz_mps2"]) {
+        TrajectoryForm::Force(c, 1.0)
+    } else if let Some(c) = pick3(["fx_g", "fy_g", "fz_g"]) {
+        TrajectoryForm::Force(c, STANDARD_GRAVITY_MPS2)
+    } else if let Some((a, s)) = accel {
+        if let (Some(w), Some(x), Some(y), Some(z)) =
+            (find("qw"), find("qx"), find("qy"), find("qz"))
+        {
+            TrajectoryForm::AccelQuat(a, s, [w, x, y, z])
+        } else if let Some(e) = pick3(["roll_deg", "pitch_deg", "yaw_deg"]) {
+            TrajectoryForm::AccelEuler(a, s, e)
+        } else {
+            return Err(err(line, "header", format!("acceleration columns need an attitude: qw,qx,qy,qz or roll_deg,pitch_deg,yaw_deg; found: {}", cols.join(", "))));
+        }
+    } else {
+        return Err(err(line, "header", format!("expected fx_g,fy_g,fz_g (or _mps2), or ax_mps2,ay_mps2,az_mps2 (or _g) with an attitude; found: {}", cols.join(", "))));
+    };
+    Ok(TrajectoryHeader { cols, t_col, form })
+}
+
+/// One data row of a trajectory CSV (1-based line `line`, after the row at time `prev`):
+/// its time and the specific force in the sensor frame, f_b = Rᵀ·(a_n + (0, 0, g)) for
+/// the acceleration forms.
+fn trajectory_row(
+    h: &TrajectoryHeader,
+    row: &str,
+    line: usize,
+    prev: Option<f64>,
+    g: f64,
+    err: &impl Fn(usize, &str, String) -> ScenarioError,
+) -> Result<(f64, Vector3<f64>), ScenarioError> {
+    let cols = &h.cols;
+    let cells: Vec<&str> = row.split(',').map(str::trim).collect();
+    if cells.len() != cols.len() {
+        return Err(err(
+            line,
+            "row",
+            format!("{} cells, the header has {}", cells.len(), cols.len()),
+        ));
+    }
+    let num = |c: usize| -> Result<f64, ScenarioError> {
+        let v: f64 = cells[c]
+            .parse()
+            .map_err(|_| err(line, &cols[c], format!("`{}` is not a number", cells[c])))?;
+        if !v.is_finite() {
+            return Err(err(
+                line,
+                &cols[c],
+                format!("`{}` is not a finite number", cells[c]),
+            ));
+        }
+        Ok(v)
+    };
+    let t = num(h.t_col)?;
+    match prev {
+        None if t != 0.0 => {
+            return Err(err(
+                line,
+                "t_s",
+                format!("the first time must be 0 (got {t} s)"),
+            ))
+        }
+        Some(prev) if t <= prev => {
+            return Err(err(
+                line,
+                "t_s",
+                format!(
+                "time {t} s is not after {prev} s: times must increase strictly (no duplicates)"
+            ),
+            ))
+        }
+        _ => {}
+    }
+    let v3 = |c: [usize; 3], s: f64| -> Result<Vector3<f64>, ScenarioError> {
+        Ok(Vector3::new(num(c[0])?, num(c[1])?, num(c[2])?) * s)
+    };
+    let up_g = Vector3::new(0.0, 0.0, g);
+    let f = match &h.form {
+        TrajectoryForm::Force(c, s) => v3(*c, *s)?,
+        TrajectoryForm::AccelQuat(a, s, q) => {
+            let qv = Quaternion::new(num(q[0])?, num(q[1])?, num(q[2])?, num(q[3])?);
+            let n = qv.norm();
+            if (n - 1.0).abs() > 1e-3 {
+                return Err(err(
+                    line,
+                    "qw",
+                    format!(
+                        "quaternion norm {n:.6} is not 1 (tolerance 1e-3): give a unit quaternion"
+                    ),
+                ));
+            }
+            UnitQuaternion::from_quaternion(qv).inverse() * (v3(*a, *s)? + up_g)
+        }
+        TrajectoryForm::AccelEuler(a, s, e) => {
+            let r = Rotation3::from_euler_angles(
+                num(e[0])?.to_radians(),
+                num(e[1])?.to_radians(),
+                num(e[2])?.to_radians(),
+            );
+            r.inverse() * (v3(*a, *s)? + up_g)
+        }
+    };
+    if f.norm().is_nan() || f.norm() > MAX_ABS_ACCEL_MPS2 {
+        let worst = h
+            .form
+            .vector_columns()
+            .iter()
+            .copied()
+            .max_by(|&x, &y| {
+                let v = |i: usize| cells[i].parse::<f64>().map_or(f64::INFINITY, f64::abs);
+                v(x).total_cmp(&v(y))
+            })
+            .expect("three columns");
+        return Err(err(line, &cols[worst], format!("specific force {:e} m/s² is beyond the valid range ±{MAX_ABS_ACCEL_MPS2:e} m/s² (about 10⁸ g): a unit mistake?", f.norm())));
+    }
+    Ok((t, f))
 }
 
 /// Reads a trajectory CSV (see the module docs); `g` is local gravity for the
@@ -437,111 +740,12 @@ pub fn parse_trajectory(text: &str, file: &str, g: f64) -> Result<Trajectory, Sc
             "empty file: expected a header such as t_s,fx_g,fy_g,fz_g".into(),
         )
     })?;
-    let cols: Vec<String> = header.split(',').map(|c| c.trim().to_string()).collect();
-    let find = |name: &str| cols.iter().position(|c| c == name);
-    let pick3 = |names: [&str; 3]| -> Option<[usize; 3]> {
-        Some([find(names[0])?, find(names[1])?, find(names[2])?])
-    };
-    let t_col = find("t_s").ok_or_else(|| {
-        err(
-            hline + 1,
-            "t_s",
-            format!("no `t_s` column; found: {}", cols.join(", ")),
-        )
-    })?;
-    enum Form {
-        Force([usize; 3], f64),
-        AccelQuat([usize; 3], f64, [usize; 4]),
-        AccelEuler([usize; 3], f64, [usize; 3]),
-    }
-    let accel = pick3(["ax_mps2", "ay_mps2", "az_mps2"])
-        .map(|c| (c, 1.0))
-        .or(pick3(["ax_g", "ay_g", "az_g"]).map(|c| (c, STANDARD_GRAVITY_MPS2)));
-    let form = if let Some(c) = pick3(["fx_mps2", "fy_mps2", "fz_mps2"]) {
-        Form::Force(c, 1.0)
-    } else if let Some(c) = pick3(["fx_g", "fy_g", "fz_g"]) {
-        Form::Force(c, STANDARD_GRAVITY_MPS2)
-    } else if let Some((a, s)) = accel {
-        if let (Some(w), Some(x), Some(y), Some(z)) =
-            (find("qw"), find("qx"), find("qy"), find("qz"))
-        {
-            Form::AccelQuat(a, s, [w, x, y, z])
-        } else if let Some(e) = pick3(["roll_deg", "pitch_deg", "yaw_deg"]) {
-            Form::AccelEuler(a, s, e)
-        } else {
-            return Err(err(hline + 1, "header", format!("acceleration columns need an attitude: qw,qx,qy,qz or roll_deg,pitch_deg,yaw_deg; found: {}", cols.join(", "))));
-        }
-    } else {
-        return Err(err(hline + 1, "header", format!("expected fx_g,fy_g,fz_g (or _mps2), or ax_mps2,ay_mps2,az_mps2 (or _g) with an attitude; found: {}", cols.join(", "))));
-    };
+    let h = trajectory_header(header, hline + 1, &err)?;
     let mut t_s = Vec::new();
     let mut f_mps2 = Vec::new();
-    for (k, l) in lines {
+    for (k, row) in lines {
         let line = k + 1;
-        let cells: Vec<&str> = l.split(',').map(str::trim).collect();
-        if cells.len() != cols.len() {
-            return Err(err(
-                line,
-                "row",
-                format!("{} cells, the header has {}", cells.len(), cols.len()),
-            ));
-        }
-        let num = |c: usize| -> Result<f64, ScenarioError> {
-            let v: f64 = cells[c]
-                .parse()
-                .map_err(|_| err(line, &cols[c], format!("`{}` is not a number", cells[c])))?;
-            if !v.is_finite() {
-                return Err(err(
-                    line,
-                    &cols[c],
-                    format!("`{}` is not a finite number", cells[c]),
-                ));
-            }
-            Ok(v)
-        };
-        let t = num(t_col)?;
-        match t_s.last() {
-            None if t != 0.0 => return Err(err(line, "t_s", format!("the first time must be 0 (got {t} s)"))),
-            Some(&prev) if t <= prev => return Err(err(line, "t_s", format!("time {t} s is not after {prev} s: times must increase strictly (no duplicates)"))),
-            _ => {}
-        }
-        let v3 = |c: [usize; 3], s: f64| -> Result<Vector3<f64>, ScenarioError> {
-            Ok(Vector3::new(num(c[0])?, num(c[1])?, num(c[2])?) * s)
-        };
-        let f = match &form {
-            Form::Force(c, s) => v3(*c, *s)?,
-            Form::AccelQuat(a, s, q) => {
-                let qv = Quaternion::new(num(q[0])?, num(q[1])?, num(q[2])?, num(q[3])?);
-                let n = qv.norm();
-                if (n - 1.0).abs() > 1e-3 {
-                    return Err(err(line, "qw", format!("quaternion norm {n:.6} is not 1 (tolerance 1e-3): give a unit quaternion")));
-                }
-                let r = UnitQuaternion::from_quaternion(qv);
-                r.inverse() * (v3(*a, *s)? + Vector3::new(0.0, 0.0, g))
-            }
-            Form::AccelEuler(a, s, e) => {
-                let r = Rotation3::from_euler_angles(
-                    num(e[0])?.to_radians(),
-                    num(e[1])?.to_radians(),
-                    num(e[2])?.to_radians(),
-                );
-                r.inverse() * (v3(*a, *s)? + Vector3::new(0.0, 0.0, g))
-            }
-        };
-        if f.norm().is_nan() || f.norm() > MAX_ABS_ACCEL_MPS2 {
-            let c = match &form {
-                Form::Force(c, _) | Form::AccelQuat(c, _, _) | Form::AccelEuler(c, _, _) => c,
-            };
-            let worst = c
-                .iter()
-                .copied()
-                .max_by(|&x, &y| {
-                    let v = |i: usize| cells[i].parse::<f64>().map_or(f64::INFINITY, f64::abs);
-                    v(x).total_cmp(&v(y))
-                })
-                .expect("three columns");
-            return Err(err(line, &cols[worst], format!("specific force {:e} m/s² is beyond the valid range ±{MAX_ABS_ACCEL_MPS2:e} m/s² (about 10⁸ g): a unit mistake?", f.norm())));
-        }
+        let (t, f) = trajectory_row(&h, row, line, t_s.last().copied(), g, &err)?;
         t_s.push(t);
         f_mps2.push(f);
     }

@@ -11,48 +11,24 @@
 use accelsim::analysis::allan::{analyse, analyse_with, FitOptions, TermStatus};
 use accelsim::model::params::{derive, Convention};
 use accelsim::model::part::{Instance, Part};
-use accelsim::signal::sim::{Chain, SimConfig, Simulator};
-use accelsim::world::scenario::Still;
-use nalgebra::Vector3;
+use accelsim::signal::sim::Chain;
 use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
-const G0: f64 = 9.80665;
+mod common;
+use common::G0;
 
 /// The default ADXL335 chain (output filter on, 32 kΩ · 0.1 µF from the catalog), z axis.
 fn adxl335_z(rate_hz: f64, duration_s: f64, seed: u64) -> Vec<f64> {
     let spec = accelsim::spec::catalog::get("ADXL335").unwrap().unwrap();
-    let params = derive(&spec, Convention::Datasheet);
-    let part = Part::new(&params, Instance::Typical);
-    let cfg = SimConfig {
-        rate_hz,
-        duration_s,
-        seed,
-        chain: Chain {
-            filter: true,
-            ..Chain::default()
-        },
-        ..SimConfig::default()
+    let part = Part::new(&derive(&spec, Convention::Datasheet), Instance::Typical);
+    let chain = Chain {
+        filter: true,
+        ..Chain::default()
     };
-    let mut sim = Simulator::new(
-        part,
-        Still {
-            specific_force_mps2: Vector3::new(0.0, 0.0, G0),
-        },
-        cfg,
-    )
-    .unwrap();
-    let mut buf = vec![[0.0; 3]; 1 << 16];
-    let mut z = Vec::new();
-    loop {
-        let n = sim.fill(&mut buf);
-        if n == 0 {
-            break;
-        }
-        z.extend(buf[..n].iter().map(|s| s[2]));
-    }
-    z
+    let n = (duration_s * rate_hz).round() as usize;
+    common::still_axis(part, chain, rate_hz, n, seed, 2)
 }
 
 fn recorded_density(nu: f64, t_f: f64, rate_hz: f64) -> f64 {

@@ -9,14 +9,11 @@
 //! --nocapture` for the tables (docs/VALIDATION.md).
 
 use accelsim::analysis::allan::{analyse_with, overlapping_adev, FitOptions};
-use accelsim::model::params::{derive, Convention};
-use accelsim::model::part::{Instance, Part};
 use accelsim::signal::noise::{SlowAxis, SlowNoise};
-use accelsim::signal::sim::{Chain, SimConfig, Simulator};
-use accelsim::world::scenario::Still;
-use nalgebra::Vector3;
+use accelsim::signal::sim::Chain;
 
-const G0: f64 = 9.80665;
+mod common;
+use common::G0;
 
 #[test]
 fn floor_is_flat_from_the_first_sample_at_1_to_1000_hz() {
@@ -49,44 +46,18 @@ fn floor_is_flat_from_the_first_sample_at_1_to_1000_hz() {
 }
 
 fn simulate(rate: f64, n: usize, seed: u64, nu: f64, floor: f64, k: f64) -> Vec<f64> {
-    let spec = accelsim::spec::catalog::get("ADXL335").unwrap().unwrap();
-    let mut params = derive(&spec, Convention::Datasheet);
-    params.noise_density_mps2_per_rthz = [nu; 3];
-    params.slow_noise = [SlowNoise {
-        instability_floor_mps2: floor,
-        instability_band_s: (1.0, 1e6),
-        gauss_markov: (0.0, 0.0),
-        random_walk_mps2_rthz: k,
-    }; 3];
-    let part = Part::new(&params, Instance::Typical);
-    let cfg = SimConfig {
-        rate_hz: rate,
-        duration_s: n as f64 / rate,
-        seed,
-        chain: Chain {
-            slow_noise: true,
-            ..Chain::default()
-        },
-        ..SimConfig::default()
+    let chain = Chain {
+        slow_noise: true,
+        ..Chain::default()
     };
-    let mut sim = Simulator::new(
-        part,
-        Still {
-            specific_force_mps2: Vector3::new(0.0, 0.0, G0),
-        },
-        cfg,
+    common::still_axis(
+        common::adxl335_with_noise(nu, floor, k),
+        chain,
+        rate,
+        n,
+        seed,
+        0,
     )
-    .unwrap();
-    let mut buf = vec![[0.0; 3]; 1 << 16];
-    let mut x = Vec::with_capacity(n);
-    loop {
-        let got = sim.fill(&mut buf);
-        if got == 0 {
-            break;
-        }
-        x.extend(buf[..got].iter().map(|s| s[0]));
-    }
-    x
 }
 
 /// Round trip at each rate. Claims: ν within 3 %, F and K within 10 %. Each estimate is

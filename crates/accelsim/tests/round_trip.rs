@@ -18,14 +18,10 @@
 //! is gone.
 
 use accelsim::analysis::allan::{analyse_with, FitOptions};
-use accelsim::model::params::{derive, Convention};
-use accelsim::model::part::{Instance, Part};
-use accelsim::signal::noise::SlowNoise;
-use accelsim::signal::sim::{Chain, SimConfig, Simulator};
-use accelsim::world::scenario::Still;
-use nalgebra::Vector3;
+use accelsim::signal::sim::Chain;
 
-const G0: f64 = 9.80665;
+mod common;
+use common::G0;
 const RATE_HZ: f64 = 1.0;
 const N: usize = 1 << 25;
 const NU: f64 = 100e-6 * G0; // (m/s²)/√Hz
@@ -33,45 +29,19 @@ const FLOOR: f64 = 5e-6 * G0; // m/s²
 const K: f64 = 0.06e-6 * G0; // m/s²·√Hz
 
 fn simulate(seed: u64) -> Vec<f64> {
-    let spec = accelsim::spec::catalog::get("ADXL335").unwrap().unwrap();
-    let mut params = derive(&spec, Convention::Datasheet);
-    params.noise_density_mps2_per_rthz = [NU; 3];
-    params.slow_noise = [SlowNoise {
-        instability_floor_mps2: FLOOR,
-        instability_band_s: (1.0, 1e6),
-        gauss_markov: (0.0, 0.0),
-        random_walk_mps2_rthz: K,
-    }; 3];
-    let part = Part::new(&params, Instance::Typical);
-    let cfg = SimConfig {
-        rate_hz: RATE_HZ,
-        duration_s: N as f64 / RATE_HZ,
-        seed,
-        chain: Chain {
-            slow_noise: true,
-            ..Chain::default()
-        },
-        ..SimConfig::default()
+    let chain = Chain {
+        slow_noise: true,
+        ..Chain::default()
     };
     // Level, but only the x axis is analysed (its true input is 0).
-    let mut sim = Simulator::new(
-        part,
-        Still {
-            specific_force_mps2: Vector3::new(0.0, 0.0, G0),
-        },
-        cfg,
+    common::still_axis(
+        common::adxl335_with_noise(NU, FLOOR, K),
+        chain,
+        RATE_HZ,
+        N,
+        seed,
+        0,
     )
-    .unwrap();
-    let mut buf = vec![[0.0; 3]; 1 << 16];
-    let mut x = Vec::with_capacity(N);
-    loop {
-        let n = sim.fill(&mut buf);
-        if n == 0 {
-            break;
-        }
-        x.extend(buf[..n].iter().map(|s| s[0]));
-    }
-    x
 }
 
 #[test]

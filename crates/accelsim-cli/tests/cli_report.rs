@@ -3,20 +3,12 @@
 //! the reason printed, when no Chromium is installed — unless `ACCELSIM_REQUIRE_CHROMIUM` is
 //! set, as CI does, when it fails instead).
 
+mod common;
+
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Command;
 
-fn run_in(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_accelsim"))
-        .current_dir(dir)
-        .args(args)
-        .output()
-        .expect("binary runs")
-}
-
-fn text(o: &[u8]) -> String {
-    String::from_utf8_lossy(o).into_owned()
-}
+use common::{run_in, text};
 
 /// A small selection (seconds in a debug build): two parts that navigate and a
 /// single-axis one that cannot.

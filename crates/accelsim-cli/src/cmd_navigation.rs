@@ -11,7 +11,7 @@ use accelsim::analysis::selection_report::{
     budget_text, human_time, requirement_label, DecisionRow, DecisionTable,
 };
 use accelsim::analysis::strapdown::{NavConfig, Vertical};
-use accelsim::model::params::Params;
+use accelsim::model::params::{MissingPolicy, Params};
 use accelsim::spec::units::{Dimension, STANDARD_GRAVITY_MPS2};
 use accelsim::spec::Spec;
 use accelsim::world::gravity::GravityModel;
@@ -354,6 +354,8 @@ pub(crate) struct NavComparison {
     pub(crate) base: SelectionConfig,
     pub(crate) work: Work,
     parts: Vec<(Spec, Option<(Params, SelectionConfig)>)>,
+    /// Per part lacking figures: its name and the note naming them (`--missing`).
+    missing: Vec<(String, String)>,
     s: Setup,
     att: Box<dyn Fn(f64) -> Rotation3<f64> + Sync>,
 }
@@ -386,10 +388,15 @@ pub(crate) fn prepare(
     let att = attitude_of(run, &s)?;
     // Each digital part at its lowest ODR ≥ --rate (as in the plain `compare`).
     let mut parts = Vec::new();
+    let mut missing = Vec::new();
     for n in names {
         let spec = load_spec(n)?;
         let at_rate = if spec.axes.count() >= 3 {
-            let (params, mc) = part_at_rate(&spec, run, &s, true)?;
+            let (mut params, mc) = part_at_rate(&spec, run, &s, true)?;
+            let lacks = params.apply_missing(run.missing);
+            if let Some(note) = crate::args::missing_note(&spec.name, run.missing, &lacks) {
+                missing.push((spec.name.clone(), note));
+            }
             let own = Setup {
                 drive: s.drive.clone(),
                 cfg: mc,
@@ -414,6 +421,7 @@ pub(crate) fn prepare(
         base,
         work,
         parts,
+        missing,
         s,
         att,
     })
@@ -444,6 +452,7 @@ impl NavComparison {
                     p_all: None,
                     per: Vec::new(),
                     budget: None,
+                    lacks_figures: false,
                 });
                 runs.push(PartRun { spec, run: None });
                 continue;
@@ -472,6 +481,8 @@ impl NavComparison {
                 p_all: Some(p_all),
                 per,
                 budget,
+                lacks_figures: run.missing == MissingPolicy::Zero
+                    && self.missing.iter().any(|m| m.0 == spec.name),
             });
             runs.push(PartRun {
                 spec,
@@ -489,7 +500,9 @@ impl NavComparison {
                 1,
             );
         }
-        let table = DecisionTable::new(rows, self.reqs, settings, self.base.mc.members, nav.budget);
+        let mut table =
+            DecisionTable::new(rows, self.reqs, settings, self.base.mc.members, nav.budget);
+        table.notes = self.missing.into_iter().map(|m| m.1).collect();
         Ok((table, runs))
     }
 }
@@ -523,7 +536,14 @@ pub fn compare(
     let out = match format {
         "json" => serde_json::to_string_pretty(&table)? + "\n",
         "csv" => format!("{}\n{}", table.heading(), table.table().to_csv()),
-        "markdown" => format!("{}\n{}", table.heading(), table.table().to_markdown()),
+        "markdown" => {
+            let notes: String = table.notes.iter().map(|n| format!("\n† {n}\n")).collect();
+            format!(
+                "{}\n{}{notes}",
+                table.heading(),
+                table.table().to_markdown()
+            )
+        }
         _ => table.to_text(),
     };
     // [outputs] The ranking plot staged, the table printed, then the plot put in place.
@@ -590,7 +610,11 @@ pub fn montecarlo(part: &str, run: &RunArgs, nav: &NavArgs, json: bool) -> Resul
     }
     let spec = load_spec(part)?;
     // A digital part at its output data rate (an explicit --rate must be one of its ODRs).
-    let (params, mc) = part_at_rate(&spec, run, &s, false)?;
+    let (mut params, mc) = part_at_rate(&spec, run, &s, false)?;
+    let lacks = params.apply_missing(run.missing);
+    if let Some(note) = crate::args::missing_note(&spec.name, run.missing, &lacks) {
+        eprintln!("{note}");
+    }
     let s = Setup {
         drive: s.drive.clone(),
         cfg: mc,

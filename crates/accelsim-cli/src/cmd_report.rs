@@ -124,7 +124,7 @@ fn args_of(req: &ReportRequest, a: &Args) -> Result<(RunArgs, NavArgs)> {
         anti_alias: None,
         ideal: false,
         threads: a.threads,
-        missing: accelsim::model::params::MissingPolicy::Zero,
+        missing: crate::args::missing(&req.missing).map_err(|e| anyhow!("{e}"))?,
         force: a.force,
         dry_run: a.dry_run,
     };
@@ -187,6 +187,9 @@ fn compare_command(req: &ReportRequest) -> String {
     opt("-n", &req.members.to_string());
     opt("--seed", &req.seed.to_string());
     opt("--tolerance", &req.tolerance);
+    if req.missing != "zero" {
+        opt("--missing", &req.missing);
+    }
     if req.tilt.is_some() {
         c.push("--heading-independent".into());
     }
@@ -437,12 +440,17 @@ fn assemble(
             )
         })
         .collect();
-    notes.push(
-        "A figure a spec file does not give is taken as perfect (zero), as `compare` does with \
-         navigation requirements: such a part reads optimistic. Each part's figures, and those \
-         its datasheet does not give, are listed under *Sources*."
-            .into(),
-    );
+    notes.extend(table.notes.iter().map(|n| format!("† {n}")));
+    notes.push(if req.missing == "zero" {
+        "A figure a spec file does not give is taken as perfect (zero) (`missing = \"zero\"`, as \
+         `compare --missing zero`): a part marked † reads optimistic. `missing = \"conservative\"` \
+         takes the worst figure of the part's class instead (docs/MODEL.md)."
+            .into()
+    } else {
+        "A figure a spec file does not give is taken as the worst of the part's class \
+         (`missing = \"conservative\"`, docs/MODEL.md); the notes above name each one."
+            .into()
+    });
     Ok(Report {
         title: req.title.clone(),
         request_file: req.file.clone(),

@@ -290,7 +290,7 @@ fn the_page_renders_in_a_headless_browser() {
     let body = body.split("</tbody>").next().unwrap();
     assert_eq!(body.matches("<tr>").count(), CANDIDATES, "{body}");
     for p in ["ADXL355", "BMI088", "ADXL1001"] {
-        assert!(body.contains(&format!("<td>{p}</td>")), "{p}");
+        assert!(body.contains(&format!("<td>{p}")), "{p}");
     }
     // The check can fail: a page with one image's data broken counts it as not loaded.
     let html = std::fs::read_to_string(&page).unwrap();

@@ -32,6 +32,7 @@
 //! members = 20                              # -n, per part
 //! seed = 1                                  # --seed
 //! tolerance = "normal"                      # --tolerance: normal or uniform
+//! missing = "conservative"                  # --missing: zero or conservative (default zero)
 //! finalists = 3                             # the best this many get budget, envelope, Allan
 //!
 //! [allan]
@@ -116,6 +117,8 @@ pub struct ReportRequest {
     pub seed: u64,
     /// `normal` or `uniform`.
     pub tolerance: String,
+    /// What a figure the spec does not give becomes (`--missing`): `zero` or `conservative`.
+    pub missing: String,
     /// How many of the best candidates get the budget, envelope and Allan figures.
     pub finalists: usize,
     /// Duration of the simulated still record for the Allan curves.
@@ -171,6 +174,7 @@ struct RawCandidates {
     members: Option<Spanned<i64>>,
     seed: Option<Spanned<i64>>,
     tolerance: Option<Spanned<String>>,
+    missing: Option<Spanned<String>>,
     finalists: Option<Spanned<i64>>,
 }
 
@@ -394,6 +398,7 @@ fn requirements(cx: &Ctx, r: &Spanned<RawRequirements>) -> Result<ReportRequest,
         members: 20,
         seed: 1,
         tolerance: "normal".into(),
+        missing: "zero".into(),
         finalists: 3,
         allan_duration: "10min".into(),
         allan_duration_s: 600.0,
@@ -636,6 +641,18 @@ fn candidates(
                     t.span(),
                     "candidates.tolerance",
                     format!("`{other}`: valid are normal (a bound is 3σ) and uniform"),
+                ))
+            }
+        }
+    }
+    if let Some(m) = &raw.missing {
+        match m.get_ref().as_str() {
+            "zero" | "conservative" => req.missing = m.get_ref().clone(),
+            other => {
+                return Err(cx.err(
+                    m.span(),
+                    "candidates.missing",
+                    format!("`{other}`: valid are zero (a figure the spec lacks is perfect) and conservative (the worst of its class, docs/MODEL.md)"),
                 ))
             }
         }

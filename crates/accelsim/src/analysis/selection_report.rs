@@ -22,6 +22,9 @@ pub struct DecisionRow {
     pub per: Vec<Assessment>,
     /// Error budget of the first requirement (when asked for).
     pub budget: Option<Budget>,
+    /// The spec lacks figures that were taken as zero (`--missing zero`): the row reads
+    /// optimistic and is marked † (the table's notes name the figures).
+    pub lacks_figures: bool,
 }
 
 /// Candidates against navigation requirements, best first.
@@ -37,6 +40,8 @@ pub struct DecisionTable {
     pub with_budget: bool,
     /// The candidates, best first.
     pub rows: Vec<DecisionRow>,
+    /// One line per part that lacks figures: which, and what they became.
+    pub notes: Vec<String>,
 }
 
 impl DecisionTable {
@@ -65,6 +70,7 @@ impl DecisionTable {
             requirements,
             with_budget,
             rows,
+            notes: Vec::new(),
         }
     }
 
@@ -91,7 +97,11 @@ impl DecisionTable {
             .map(|(k, r)| {
                 let mut l = vec![
                     (k + 1).to_string(),
-                    r.part.clone(),
+                    if r.lacks_figures {
+                        format!("{} †", r.part)
+                    } else {
+                        r.part.clone()
+                    },
                     r.p_all
                         .map_or("n/a".to_string(), |p| format!("{:.1} %", 100.0 * p)),
                 ];
@@ -117,7 +127,11 @@ impl DecisionTable {
 
     /// The heading and the table with right-aligned columns.
     pub fn to_text(&self) -> String {
-        format!("{}\n{}", self.heading(), self.table().to_aligned_text())
+        let mut out = format!("{}\n{}", self.heading(), self.table().to_aligned_text());
+        for n in &self.notes {
+            out.push_str(&format!("† {n}\n"));
+        }
+        out
     }
 }
 
@@ -191,6 +205,7 @@ mod tests {
     #[test]
     fn ranks_by_p_all_and_puts_na_last() {
         let row = |part: &str, p: Option<f64>| DecisionRow {
+            lacks_figures: false,
             part: part.into(),
             p_all: p,
             per: Vec::new(),

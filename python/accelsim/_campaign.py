@@ -1,0 +1,2 @@
+"""Monte Carlo campaigns (filled in below)."""
+MonteCarloResult = compare = merge = montecarlo = montecarlo_shard = None

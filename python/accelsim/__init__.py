@@ -165,7 +165,8 @@ def simulate(part: Union[Part, Spec, str], duration: Union[float, str, None] = N
     or ``(lat, lon[, height])``, ``gravity_model="paper"``, ``ideal=False`` (the paper's
     sensor: equation and white noise only), ``noise=True``, ``odr=None`` Hz,
     ``supply=None`` V, ``adc_bits=None``, ``vref=None`` V, ``temperature=None`` (°C, or
-    ``(start_c, end_c, ramp_s)``).
+    ``(start_c, end_c, ramp_s)``), ``model="general"`` (or the paper's ``eq3``, ``eq2``,
+    ``eq1``).
 
     Same settings, same bits as ``accelsim simulate PART --instance … --seed … --units mps2
     -o run.npy``: ``np.load("run.npy")`` equals ``simulate(...).to_numpy()``.
@@ -235,8 +236,13 @@ def allan(x, rate: Union[float, str], taus: Optional[Sequence[float]] = None,
         a = a[:, None]
     if a.ndim != 2:
         raise ValueError(f"allan: x has shape {a.shape}: give (N,) or (N, k)")
-    names = list(columns) if columns is not None else (
-        list(x.columns) if isinstance(x, Samples) and x.columns else [f"col{j}" for j in range(a.shape[1])])
+    own = list(x.columns) if isinstance(x, Samples) and x.columns else []
+    if columns is not None:
+        names = list(columns)
+    elif len(own) == a.shape[1]:
+        names = own
+    else:
+        names = [f"col{j}" for j in range(a.shape[1])]
     rate = _accelsim.quantity(rate, "frequency", "Hz", "rate")
     kw: Dict[str, Any] = {}
     if confidence is not None:

@@ -30,12 +30,19 @@ pub fn allan_json(
     let a = x.as_array();
     let cols: Vec<Vec<f64>> = (0..a.ncols()).map(|j| a.column(j).to_vec()).collect();
     if names.len() != cols.len() {
-        return Err(value_error(format!("{} names for {} columns", names.len(), cols.len())));
+        return Err(value_error(format!(
+            "{} names for {} columns",
+            names.len(),
+            cols.len()
+        )));
     }
     let samples = a.nrows();
     py.detach(|| {
         let factors = match &taus {
-            Some(t) => Some(factors_for_taus(t, rate, samples).map_err(|e| value_error(format!("taus: {e}")))?),
+            Some(t) => Some(
+                factors_for_taus(t, rate, samples)
+                    .map_err(|e| value_error(format!("taus: {e}")))?,
+            ),
             None => None,
         };
         let mut columns = Vec::new();
@@ -45,7 +52,10 @@ pub fn allan_json(
                 rate,
                 factors.as_deref(),
                 confidence,
-                &FitOptions { replicates, ..FitOptions::default() },
+                &FitOptions {
+                    replicates,
+                    ..FitOptions::default()
+                },
             )
             .map_err(|e| value_error(format!("column {name}: {e}")))?;
             columns.push(AllanColumn::new(name.clone(), analysis));
@@ -84,27 +94,42 @@ pub fn calibrate_json(
 ) -> PyResult<(String, String, String)> {
     let a = x.as_array();
     if a.ncols() != 3 {
-        return Err(value_error(format!("calibrate: x has {} columns: give the x, y, z columns (N, 3)", a.ncols())));
+        return Err(value_error(format!(
+            "calibrate: x has {} columns: give the x, y, z columns (N, 3)",
+            a.ncols()
+        )));
     }
     let method = match method {
         "six" => Method::Six,
         "multi" => Method::Multi,
-        _ => return Err(value_error(format!("method `{method}`: valid are six, multi"))),
+        _ => {
+            return Err(value_error(format!(
+                "method `{method}`: valid are six, multi"
+            )))
+        }
     };
     if !(window.is_finite() && window > 0.0) {
-        return Err(value_error(format!("window {window}: must be a positive finite time (e.g. 1 s)")));
+        return Err(value_error(format!(
+            "window {window}: must be a positive finite time (e.g. 1 s)"
+        )));
     }
     if !(threshold.is_finite() && threshold > 1.0) {
         return Err(value_error(format!("threshold {threshold}: must be a finite number > 1 (the default is {DEFAULT_THRESHOLD_FACTOR})")));
     }
     if !(min_still.is_finite() && min_still >= 0.0) {
-        return Err(value_error(format!("min_still {min_still}: must be 0 s or a positive finite time")));
+        return Err(value_error(format!(
+            "min_still {min_still}: must be 0 s or a positive finite time"
+        )));
     }
     if !(max_tilt.is_finite() && max_tilt > 0.0 && max_tilt < 90.0) {
-        return Err(value_error(format!("max_tilt {max_tilt}: must be an angle in degrees between 0 and 90 (default 15)")));
+        return Err(value_error(format!(
+            "max_tilt {max_tilt}: must be an angle in degrees between 0 and 90 (default 15)"
+        )));
     }
     if !(rate.is_finite() && rate > 0.0) {
-        return Err(value_error(format!("rate {rate}: must be a positive finite number of Hz")));
+        return Err(value_error(format!(
+            "rate {rate}: must be a positive finite number of Hz"
+        )));
     }
     let samples: Vec<[f64; 3]> = a.rows().into_iter().map(|r| [r[0], r[1], r[2]]).collect();
     py.detach(|| {
@@ -119,11 +144,17 @@ pub fn calibrate_json(
             },
             gravity_mps2: gravity,
             gravity_source: "given".into(),
-            still: StillOptions { window_s: window, threshold_factor: threshold, min_length_s: min_still, trim_s: None },
+            still: StillOptions {
+                window_s: window,
+                threshold_factor: threshold,
+                min_length_s: min_still,
+                trim_s: None,
+            },
             method,
             max_tilt_deg: max_tilt,
         };
-        let report = calibrate_recording(&request).map_err(|e| value_error(format!("{}: {}", e.step, e.source)))?;
+        let report = calibrate_recording(&request)
+            .map_err(|e| value_error(format!("{}: {}", e.step, e.source)))?;
         let json = serde_json::to_string(&report).map_err(value_error)?;
         Ok((json, report.to_text(), report.params_file().to_toml()))
     })

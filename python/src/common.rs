@@ -22,13 +22,20 @@ pub fn parts() -> Vec<String> {
 /// string is taken in `default_unit`. `what` names the argument in the error.
 #[pyfunction]
 #[pyo3(signature = (value, dim, default_unit, what))]
-pub fn quantity(value: &Bound<'_, PyAny>, dim: &str, default_unit: &str, what: &str) -> PyResult<f64> {
+pub fn quantity(
+    value: &Bound<'_, PyAny>,
+    dim: &str,
+    default_unit: &str,
+    what: &str,
+) -> PyResult<f64> {
     if let Ok(x) = value.extract::<f64>() {
         return Ok(x);
     }
-    let text: String = value
-        .extract()
-        .map_err(|_| value_error(format!("{what}: give a number (SI) or a string with a unit")))?;
+    let text: String = value.extract().map_err(|_| {
+        value_error(format!(
+            "{what}: give a number (SI) or a string with a unit"
+        ))
+    })?;
     let dim = dimension(dim)?;
     parse(&text, dim, default_unit, what).map_err(value_error)
 }
@@ -46,7 +53,12 @@ fn dimension(name: &str) -> PyResult<Dimension> {
 }
 
 /// The CLI's quantity rule (`crates/accelsim-cli/src/args.rs`): the same messages.
-pub(crate) fn parse(text: &str, dim: Dimension, default_unit: &str, what: &str) -> Result<f64, String> {
+pub(crate) fn parse(
+    text: &str,
+    dim: Dimension,
+    default_unit: &str,
+    what: &str,
+) -> Result<f64, String> {
     let q = parse_quantity(text).map_err(|e| format!("{what} `{text}`: {e}"))?;
     if q.dimension == Dimension::Ratio && !text.trim().ends_with('%') && !text.contains("ppm") {
         if lookup_unit(default_unit).is_none() {
@@ -102,13 +114,24 @@ impl SiteArg {
                 )))
             }
             SiteArg::Coordinates(v) => match v.as_slice() {
-                [lat, lon] => Site { lat_deg: *lat, lon_deg: *lon, height_m: 0.0 },
-                [lat, lon, h] => Site { lat_deg: *lat, lon_deg: *lon, height_m: *h },
+                [lat, lon] => Site {
+                    lat_deg: *lat,
+                    lon_deg: *lon,
+                    height_m: 0.0,
+                },
+                [lat, lon, h] => Site {
+                    lat_deg: *lat,
+                    lon_deg: *lon,
+                    height_m: *h,
+                },
                 _ => return Err(value_error("site: give (lat, lon) or (lat, lon, height)")),
             },
         };
         if !(-90.0..=90.0).contains(&s.lat_deg) {
-            return Err(value_error(format!("site: latitude {} ° is outside −90 … 90 °", s.lat_deg)));
+            return Err(value_error(format!(
+                "site: latitude {} ° is outside −90 … 90 °",
+                s.lat_deg
+            )));
         }
         if !(-180.0..=360.0).contains(&s.lon_deg) || !s.height_m.is_finite() {
             return Err(value_error(format!(
@@ -125,7 +148,9 @@ pub(crate) fn gravity_model(text: &str) -> PyResult<GravityModel> {
         "paper" => Ok(GravityModel::Paper),
         "grs80" => Ok(GravityModel::Grs80),
         "wgs84" => Ok(GravityModel::Wgs84),
-        _ => Err(value_error(format!("gravity model `{text}`: valid are paper, grs80, wgs84"))),
+        _ => Err(value_error(format!(
+            "gravity model `{text}`: valid are paper, grs80, wgs84"
+        ))),
     }
 }
 
@@ -133,7 +158,9 @@ pub(crate) fn convention(text: &str) -> PyResult<Convention> {
     match text {
         "datasheet" => Ok(Convention::Datasheet),
         "paper" => Ok(Convention::Paper),
-        _ => Err(value_error(format!("convention `{text}`: valid are datasheet, paper"))),
+        _ => Err(value_error(format!(
+            "convention `{text}`: valid are datasheet, paper"
+        ))),
     }
 }
 
@@ -141,7 +168,9 @@ pub(crate) fn tolerance(text: &str) -> PyResult<Tolerance> {
     match text {
         "normal" => Ok(Tolerance::Normal3Sigma),
         "uniform" => Ok(Tolerance::Uniform),
-        _ => Err(value_error(format!("tolerance `{text}`: valid are normal (bound = 3σ), uniform"))),
+        _ => Err(value_error(format!(
+            "tolerance `{text}`: valid are normal (bound = 3σ), uniform"
+        ))),
     }
 }
 
@@ -166,7 +195,11 @@ pub(crate) fn instance(text: &str, tolerance: Tolerance) -> PyResult<Instance> {
                 .strip_prefix("seed:")
                 .and_then(|s| s.parse::<u64>().ok())
                 .ok_or_else(|| value_error(format!("instance `{text}`: valid are typical, worst, worst-low, seed:N (N a whole number)")))?;
-            Ok(Instance::Seeded { seed, index: 0, tolerance })
+            Ok(Instance::Seeded {
+                seed,
+                index: 0,
+                tolerance,
+            })
         }
     }
 }
@@ -187,9 +220,14 @@ impl Spec {
         let path = std::path::Path::new(name_or_path);
         if path.exists() || name_or_path.ends_with(".toml") {
             let text = accelsim::files::read_to_string_capped(path, accelsim::files::SPEC_LIMIT)
-                .map_err(|e| value_error(format!("cannot read spec file {}: {e}", path.display())))?;
+                .map_err(|e| {
+                    value_error(format!("cannot read spec file {}: {e}", path.display()))
+                })?;
             let spec = parse_spec(&text, &path.display().to_string()).map_err(value_error)?;
-            return Ok(Spec { spec, toml: Some(text) });
+            return Ok(Spec {
+                spec,
+                toml: Some(text),
+            });
         }
         match catalog::get(name_or_path) {
             Some(spec) => Ok(Spec {
@@ -213,7 +251,10 @@ impl Spec {
     #[pyo3(signature = (text, path="<string>"))]
     pub fn from_toml(text: &str, path: &str) -> PyResult<Spec> {
         let spec = parse_spec(text, path).map_err(value_error)?;
-        Ok(Spec { spec, toml: Some(text.to_string()) })
+        Ok(Spec {
+            spec,
+            toml: Some(text.to_string()),
+        })
     }
 
     /// Part number, e.g. `ADXL335`.
@@ -283,11 +324,18 @@ impl Spec {
         missing: &str,
     ) -> PyResult<Bound<'py, PyAny>> {
         let (json, text) = self.derive_json(convention, instance, tolerance, missing)?;
-        py.import("accelsim")?.getattr("_derivation")?.call1((json, text))
+        py.import("accelsim")?
+            .getattr("_derivation")?
+            .call1((json, text))
     }
 
     fn __repr__(&self) -> String {
-        format!("Spec({:?}, axes={:?}, output={:?})", self.spec.name, self.axes(), self.output())
+        format!(
+            "Spec({:?}, axes={:?}, output={:?})",
+            self.spec.name,
+            self.axes(),
+            self.output()
+        )
     }
 }
 

@@ -12,6 +12,7 @@ use pyo3::prelude::*;
 
 mod analysis;
 mod common;
+mod montecarlo;
 mod sim;
 
 /// A `ValueError` with `e`'s message and its causes (`error: …` lines of the CLI, joined).
@@ -30,5 +31,8 @@ fn _accelsim(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<sim::Simulation>()?;
     m.add_function(wrap_pyfunction!(analysis::allan_json, m)?)?;
     m.add_function(wrap_pyfunction!(analysis::calibrate_json, m)?)?;
+    m.add_function(wrap_pyfunction!(montecarlo::montecarlo_shard, m)?)?;
+    m.add_function(wrap_pyfunction!(montecarlo::merge_shards, m)?)?;
+    m.add_function(wrap_pyfunction!(montecarlo::shard_range, m)?)?;
     Ok(())
 }

@@ -4,7 +4,9 @@
 use accelsim::model::decode::Adc;
 use accelsim::model::equations::ModelForm;
 use accelsim::model::params::{derive, Params};
-use accelsim::signal::chain::{OutputStage, Stage, Temperature, MAX_TEMPERATURE_C, MIN_TEMPERATURE_C};
+use accelsim::signal::chain::{
+    OutputStage, Stage, Temperature, MAX_TEMPERATURE_C, MIN_TEMPERATURE_C,
+};
 use accelsim::signal::sim::{Chain, Sample, SimConfig, Simulator};
 use accelsim::world::gravity::gravity_mps2;
 use accelsim::world::motion::Motion;
@@ -82,6 +84,7 @@ struct Settings<'a> {
     ideal: bool,
     noise: bool,
     odr: Option<f64>,
+    model: ModelForm,
 }
 
 #[pymethods]
@@ -89,7 +92,8 @@ impl Simulation {
     #[new]
     #[pyo3(signature = (part, duration=None, rate=None, scenario=None, seed=0, stage="accel",
         truth=false, orientation=(0.0, 0.0, 0.0), site=SiteArg::Name("kyiv".into()), gravity_model="paper",
-        ideal=false, noise=true, odr=None, supply=None, adc_bits=None, vref=None, temperature=None))]
+        ideal=false, noise=true, odr=None, supply=None, adc_bits=None, vref=None, temperature=None,
+        model="general"))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         part: &Part,
@@ -109,6 +113,7 @@ impl Simulation {
         adc_bits: Option<u32>,
         vref: Option<f64>,
         temperature: Option<TemperatureArg>,
+        model: &str,
     ) -> PyResult<Simulation> {
         let settings = Settings {
             duration,
@@ -121,12 +126,15 @@ impl Simulation {
             ideal,
             noise,
             odr,
+            model: model_form(model)?,
         };
         let (params, mut sim, rate_hz, g) = build(part, &settings)?;
         let stage = output_stage(&params, stage, supply, adc_bits, vref)?;
         if let Some(t) = temperature {
             if ideal {
-                return Err(value_error("temperature has no effect with ideal=True: drop one of them"));
+                return Err(value_error(
+                    "temperature has no effect with ideal=True: drop one of them",
+                ));
             }
             sim.set_temperature(t.temperature()?);
         }
@@ -185,7 +193,11 @@ impl Simulation {
         &mut self,
         py: Python<'py>,
         n: Option<u64>,
-    ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray2<f64>>, Option<Bound<'py, PyArray2<f64>>>)> {
+    ) -> PyResult<(
+        Bound<'py, PyArray1<f64>>,
+        Bound<'py, PyArray2<f64>>,
+        Option<Bound<'py, PyArray2<f64>>>,
+    )> {
         let left = self.sim.len() - self.sim.position();
         let n = n.map_or(left, |n| n.min(left)) as usize;
         let (t, x, truth) = py.detach(|| self.chunk(n));
@@ -212,7 +224,9 @@ impl Simulation {
         }
         buf.truncate(got);
         // The NPY writer's time: row index / rate.
-        let t: Array1<f64> = (0..got as u64).map(|k| (first + k) as f64 / self.rate_hz).collect();
+        let t: Array1<f64> = (0..got as u64)
+            .map(|k| (first + k) as f64 / self.rate_hz)
+            .collect();
         let truth = self.truth.then(|| {
             let rows: Vec<Sample> = (0..got as u64).map(|k| self.sim.truth(first + k)).collect();
             columns(rows, &self.axes)
@@ -235,7 +249,10 @@ fn columns(rows: Vec<Sample>, axes: &[usize]) -> Array2<f64> {
         let flat: Vec<f64> = rows.into_flattened();
         return Array2::from_shape_vec((n, 3), flat).expect("n × 3");
     }
-    let flat: Vec<f64> = rows.iter().flat_map(|r| axes.iter().map(move |&i| r[i])).collect();
+    let flat: Vec<f64> = rows
+        .iter()
+        .flat_map(|r| axes.iter().map(move |&i| r[i]))
+        .collect();
     Array2::from_shape_vec((n, axes.len()), flat).expect("n × axes")
 }
 
@@ -243,7 +260,8 @@ fn columns(rows: Vec<Sample>, axes: &[usize]) -> Array2<f64> {
 /// `accelsim simulate` builds them.
 fn build(part: &Part, s: &Settings<'_>) -> PyResult<(Params, AnySim, f64, f64)> {
     let site = s.site.site()?;
-    let g = gravity_mps2(gravity_model(s.gravity_model)?, site.lat_deg, site.height_m).map_err(value_error)?;
+    let g = gravity_mps2(gravity_model(s.gravity_model)?, site.lat_deg, site.height_m)
+        .map_err(value_error)?;
     let motion = match s.scenario {
         Some(p) => Some(load_scenario(p, g)?),
         None => None,
@@ -255,7 +273,9 @@ fn build(part: &Part, s: &Settings<'_>) -> PyResult<(Params, AnySim, f64, f64)> 
     };
     let rate = s.rate.unwrap_or(100.0);
     if !(rate.is_finite() && rate > 0.0) {
-        return Err(value_error(format!("rate: {rate} Hz must be a positive finite number of Hz")));
+        return Err(value_error(format!(
+            "rate: {rate} Hz must be a positive finite number of Hz"
+        )));
     }
     if !(duration.is_finite() && duration > 0.0 && duration * rate >= 1.0) {
         return Err(value_error(format!(
@@ -264,17 +284,23 @@ fn build(part: &Part, s: &Settings<'_>) -> PyResult<(Params, AnySim, f64, f64)> 
         )));
     }
     let base = derive(&part.spec.spec, part.convention);
-    let (params, rate) = match accelsim::model::odr::choose(&base, rate, s.rate.is_some(), s.odr).map_err(value_error)? {
+    let (params, rate) = match accelsim::model::odr::choose(&base, rate, s.rate.is_some(), s.odr)
+        .map_err(value_error)?
+    {
         Some(pick) => (pick.params, pick.rate_hz),
         None => (base, rate),
     };
-    let chain = if s.ideal { Chain::default() } else { Chain::full() };
+    let chain = if s.ideal {
+        Chain::default()
+    } else {
+        Chain::full()
+    };
     let config = SimConfig {
         rate_hz: rate,
         duration_s: duration,
         seed: s.seed,
         part_index: 0,
-        model: ModelForm::General,
+        model: s.model,
         noise: s.noise,
         chain,
     };
@@ -282,12 +308,32 @@ fn build(part: &Part, s: &Settings<'_>) -> PyResult<(Params, AnySim, f64, f64)> 
     let sim = match motion {
         None => {
             let (roll_deg, pitch_deg, yaw_deg) = s.orientation;
-            let still = Still::new(Orientation { roll_deg, pitch_deg, yaw_deg }, g);
+            let still = Still::new(
+                Orientation {
+                    roll_deg,
+                    pitch_deg,
+                    yaw_deg,
+                },
+                g,
+            );
             AnySim::Still(Simulator::new(p, still, config).map_err(value_error)?)
         }
         Some(m) => AnySim::Motion(Simulator::new(p, m, config).map_err(value_error)?),
     };
     Ok((params, sim, rate, g))
+}
+
+/// `general`, `eq3`, `eq2` or `eq1` (the CLI's `--model`).
+fn model_form(text: &str) -> PyResult<ModelForm> {
+    match text {
+        "general" => Ok(ModelForm::General),
+        "eq3" => Ok(ModelForm::Eq3),
+        "eq2" => Ok(ModelForm::Eq2),
+        "eq1" => Ok(ModelForm::Eq1),
+        _ => Err(value_error(format!(
+            "model `{text}`: valid are general, eq3, eq2, eq1"
+        ))),
+    }
 }
 
 /// Reads a scenario file (size-capped) under local gravity `g`, m/s².
@@ -309,7 +355,10 @@ fn output_stage(
 ) -> PyResult<OutputStage> {
     let given = |on: bool, what: &str, stages: &[&str]| -> PyResult<()> {
         if on && !stages.contains(&stage) {
-            return Err(value_error(format!("{what} has no effect with stage={stage:?}: it sets stage {}", stages.join(" or "))));
+            return Err(value_error(format!(
+                "{what} has no effect with stage={stage:?}: it sets stage {}",
+                stages.join(" or ")
+            )));
         }
         Ok(())
     };
@@ -323,18 +372,32 @@ fn output_stage(
                 .analog
                 .as_ref()
                 .map(|an| an.reference_supply_v)
-                .ok_or_else(|| value_error(format!("stage {stage}: {} has no analog output", p.name))),
+                .ok_or_else(|| {
+                    value_error(format!("stage {stage}: {} has no analog output", p.name))
+                }),
         }
     };
     let st = match stage {
         "accel" => Stage::Acceleration,
-        "volts" => Stage::Volts { supply_v: supply_v()? },
+        "volts" => Stage::Volts {
+            supply_v: supply_v()?,
+        },
         "counts" => {
             let supply_v = supply_v()?;
-            Stage::Counts { supply_v, adc: Adc { bits: adc_bits.unwrap_or(12), vref_v: vref.unwrap_or(supply_v) } }
+            Stage::Counts {
+                supply_v,
+                adc: Adc {
+                    bits: adc_bits.unwrap_or(12),
+                    vref_v: vref.unwrap_or(supply_v),
+                },
+            }
         }
         "codes" => Stage::Codes,
-        _ => return Err(value_error(format!("stage `{stage}`: valid are accel, volts, counts, codes"))),
+        _ => {
+            return Err(value_error(format!(
+                "stage `{stage}`: valid are accel, volts, counts, codes"
+            )))
+        }
     };
     OutputStage::new(p, st).map_err(value_error)
 }
@@ -352,7 +415,9 @@ impl TemperatureArg {
     fn temperature(self) -> PyResult<Temperature> {
         let check = |c: f64| -> PyResult<()> {
             if !(MIN_TEMPERATURE_C..=MAX_TEMPERATURE_C).contains(&c) {
-                return Err(value_error(format!("temperature: {c} °C is outside {MIN_TEMPERATURE_C} … {MAX_TEMPERATURE_C} °C")));
+                return Err(value_error(format!(
+                    "temperature: {c} °C is outside {MIN_TEMPERATURE_C} … {MAX_TEMPERATURE_C} °C"
+                )));
             }
             Ok(())
         };
@@ -365,9 +430,15 @@ impl TemperatureArg {
                 check(start_c)?;
                 check(end_c)?;
                 if !(duration_s.is_finite() && duration_s > 0.0) {
-                    return Err(value_error("temperature: the ramp duration must be positive and finite"));
+                    return Err(value_error(
+                        "temperature: the ramp duration must be positive and finite",
+                    ));
                 }
-                Ok(Temperature::Ramp { start_c, end_c, duration_s })
+                Ok(Temperature::Ramp {
+                    start_c,
+                    end_c,
+                    duration_s,
+                })
             }
         }
     }

@@ -2,8 +2,9 @@
 
 use std::path::PathBuf;
 
-use accelsim::analysis::montecarlo::{run as mc_run, McConfig, Metrics, Requirement};
+use accelsim::analysis::montecarlo::{run_members, McConfig, Metrics, Requirement};
 use accelsim::analysis::montecarlo_report::{members_table, McStatistics, Ranking};
+use accelsim::analysis::shard::{Shard, ShardFile, ShardPart};
 use accelsim::model::params::{derive, Convention, MissingPolicy, Params};
 use accelsim::model::part::Tolerance;
 use accelsim::signal::sim::Chain;
@@ -73,6 +74,11 @@ pub struct RunArgs {
     /// samples, estimated time against the limits) and exit without simulating.
     #[arg(long)]
     pub(crate) dry_run: bool,
+    /// Run only shard I of N (1 ≤ I ≤ N) of the members: members ⌊n·(I−1)/N⌋ … ⌊n·I/N⌋ − 1,
+    /// each the same bits as in the whole run, written with -o FILE as a shard file;
+    /// `accelsim merge` of all N gives the run's members and statistics (docs/SCALING.md).
+    #[arg(long, allow_hyphen_values = true)]
+    pub(crate) shard: Option<String>,
 }
 
 /// Cost of one sample of a navigation member (calibration tumble, alignment and strapdown
@@ -233,8 +239,9 @@ fn simulate(
     s: &Setup,
     threads: Option<usize>,
     label: &str,
+    range: std::ops::Range<usize>,
 ) -> Result<Vec<Metrics>> {
-    let pb = ProgressBar::new(s.cfg.members as u64);
+    let pb = ProgressBar::new(range.len() as u64);
     pb.set_style(
         ProgressStyle::with_template("{prefix:>12} {bar:40} {pos}/{len} parts, eta {eta}")
             .expect("template"),
@@ -242,8 +249,8 @@ fn simulate(
     pb.set_prefix(label.to_string());
     let progress = |d: usize| pb.set_position(d as u64);
     let go = || match &s.drive {
-        Drive::Still(st) => mc_run(params, st, &s.cfg, &progress),
-        Drive::Motion(m) => mc_run(params, m, &s.cfg, &progress),
+        Drive::Still(st) => run_members(params, st, &s.cfg, range.clone(), &progress),
+        Drive::Motion(m) => run_members(params, m, &s.cfg, range.clone(), &progress),
     };
     let out = match threads {
         Some(n) => rayon::ThreadPoolBuilder::new()
@@ -281,6 +288,78 @@ pub struct Args {
     json: bool,
     #[command(flatten)]
     nav: crate::cmd_navigation::NavArgs,
+}
+
+/// `--shard I/N` checked: the shard, and that its file is given (-o) and no plot asked
+/// for (plots and statistics come from `accelsim merge`). `None`: the whole run.
+fn shard_of(
+    r: &RunArgs,
+    output: Option<&PathBuf>,
+    plot: Option<&PathBuf>,
+) -> Result<Option<Shard>> {
+    let Some(text) = &r.shard else {
+        return Ok(None);
+    };
+    let shard = Shard::parse(text).map_err(|e| anyhow::anyhow!("--shard: {e}"))?;
+    if output.is_none() {
+        bail!("--shard {text} writes a shard file: give -o FILE.csv (then `accelsim merge` the N shards)");
+    }
+    if plot.is_some() {
+        bail!("--plot is not made per shard: merge the shards (`accelsim merge`) and plot the whole run");
+    }
+    Ok(Some(shard))
+}
+
+/// The settings of a run that its shard file records beyond [`McConfig`] (see
+/// `accelsim::analysis::shard::run_options`): orientation, site, scenario digest, the
+/// missing-figure policy and each part's derived parameters.
+fn shard_options(r: &RunArgs, parts: &[(&str, &Params)]) -> Result<Vec<(String, String)>> {
+    let s = site(&r.site)?;
+    let scenario = match &r.scenario {
+        Some(p) => Some(
+            accelsim::files::read_to_string_capped(p, accelsim::files::SCENARIO_LIMIT)
+                .with_context(|| format!("cannot read scenario file {}", p.display()))?,
+        ),
+        None => None,
+    };
+    let still = match &r.scenario {
+        Some(_) => None,
+        None => {
+            let o = orientation(&r.orientation)?;
+            Some([o.roll_deg, o.pitch_deg, o.yaw_deg])
+        }
+    };
+    let missing = match r.missing {
+        MissingPolicy::Zero => "zero",
+        MissingPolicy::Conservative => "conservative",
+    };
+    Ok(accelsim::analysis::shard::run_options(
+        still,
+        [s.lat_deg, s.lon_deg, s.height_m],
+        scenario.as_deref(),
+        missing,
+        parts,
+    ))
+}
+
+/// Writes a shard file (through [`crate::outputs::Outputs`]: whole or not at all).
+fn write_shard(path: &std::path::Path, file: &ShardFile) -> Result<()> {
+    let mut outs = crate::outputs::Outputs::new();
+    let range = file.shard.members(file.cfg.members);
+    outs.put(
+        path,
+        file.to_text().as_bytes(),
+        format!(
+            "wrote shard {} (members {}…{} of {}) to {}; `accelsim merge` all {} shards for the run's report",
+            file.shard,
+            range.start,
+            range.end.saturating_sub(1),
+            file.cfg.members,
+            path.display(),
+            file.shard.count
+        ),
+    )?;
+    outs.commit()
 }
 
 /// The part's parameters at its output data rate (and with the anti-alias filter) and the
@@ -324,6 +403,9 @@ pub fn run(a: Args) -> Result<()> {
         if a.output.is_some() || a.plot.is_some() {
             bail!("-o and --plot are for the uncalibrated statistics; with navigation requirements or --calibrate use --json");
         }
+        if a.run.shard.is_some() {
+            bail!("--shard splits the plain Monte Carlo; with navigation requirements or --calibrate run the whole campaign in one go");
+        }
         return crate::cmd_navigation::montecarlo(&a.part, &a.run, &a.nav, a.json);
     }
     if let Some(p) = &a.output {
@@ -332,12 +414,16 @@ pub fn run(a: Args) -> Result<()> {
     if let Some(p) = &a.plot {
         plan.output("--plot", p, &["png", "svg"])?;
     }
+    let shard = shard_of(&a.run, a.output.as_ref(), a.plot.as_ref())?;
     let spec = load_spec(&a.part)?;
     let mut s = setup(&a.run)?;
     let (mut params, cfg) = part_at_rate(&spec, &a.run, &s, false)?;
     s.cfg = cfg;
     let missing = params.apply_missing(a.run.missing);
-    let work = Work::monte_carlo(&[(spec.name.clone(), s.cfg)]);
+    let range = shard.unwrap_or(Shard::WHOLE).members(s.cfg.members);
+    let mut planned = s.cfg;
+    planned.members = range.len();
+    let work = Work::monte_carlo(&[(spec.name.clone(), planned)]);
     if a.run.dry_run {
         return work.dry_run(&a.run, "montecarlo");
     }
@@ -348,10 +434,31 @@ pub fn run(a: Args) -> Result<()> {
         &s,
         crate::limits::threads(a.run.threads),
         &spec.name,
+        range,
     )?;
     let secs = t0.elapsed().as_secs_f64();
+    let note = crate::args::missing_note(&spec.name, a.run.missing, &missing);
+    if let (Some(shard), Some(path)) = (shard, &a.output) {
+        let file = ShardFile {
+            command: "montecarlo".into(),
+            shard,
+            cfg: s.cfg,
+            drive: drive_name(&a.run).into(),
+            options: shard_options(&a.run, &[(&spec.name, &params)])?,
+            requirements: Vec::new(),
+            notes: note.into_iter().collect(),
+            elapsed_s: secs,
+            parts: vec![ShardPart {
+                name: spec.name.clone(),
+                axes: spec.axes,
+                rate_hz: s.cfg.rate_hz,
+                members: m,
+            }],
+        };
+        return write_shard(path, &file);
+    }
     let mut stats = McStatistics::new(&spec.name, spec.axes, &m, &s.cfg, secs);
-    stats.missing_note = crate::args::missing_note(&spec.name, a.run.missing, &missing);
+    stats.missing_note = note;
     let out = if a.json {
         serde_json::to_string_pretty(&stats)? + "\n"
     } else {
@@ -471,6 +578,9 @@ pub struct CompareArgs {
     /// percentile against its limit per part; otherwise a bar chart of P(meets all) per part.
     #[arg(long, allow_hyphen_values = true)]
     plot: Option<PathBuf>,
+    /// With --shard I/N: the shard file (then `accelsim merge` the N shards).
+    #[arg(short, long, allow_hyphen_values = true)]
+    output: Option<PathBuf>,
     #[command(flatten)]
     nav: crate::cmd_navigation::NavArgs,
 }
@@ -492,6 +602,9 @@ pub fn compare(a: CompareArgs) -> Result<()> {
         {
             bail!("navigation requirements and --calibrate (strapdown errors) cannot be mixed with --velocity-drift, --position-drift, --noise, --saturation-margin or a levelling --tilt in one run; run them as two comparisons");
         }
+        if a.run.shard.is_some() || a.output.is_some() {
+            bail!("--shard splits the plain comparison; with navigation requirements or --calibrate run the whole campaign in one go");
+        }
         return crate::cmd_navigation::compare(
             &names,
             &a.run,
@@ -501,6 +614,142 @@ pub fn compare(a: CompareArgs) -> Result<()> {
             a.plot.as_ref(),
         );
     }
+    let reqs = requirements(&a)?;
+    // [outputs] The plot checked before any work.
+    let mut plan = crate::outputs::Plan::new();
+    for n in &names {
+        plan.input("PART", std::path::Path::new(n));
+    }
+    if let Some(p) = &a.run.scenario {
+        plan.input("--scenario", p);
+    }
+    if let Some(p) = &a.plot {
+        plan.output("--plot", p, &["png", "svg"])?;
+    }
+    if let Some(p) = &a.output {
+        if a.run.shard.is_none() {
+            bail!("-o is the shard file of --shard I/N; without --shard the ranking goes to standard output (--format)");
+        }
+        plan.output("-o", p, &["csv"])?;
+    }
+    let shard = shard_of(&a.run, a.output.as_ref(), a.plot.as_ref())?;
+    let s = setup(&a.run)?;
+    let (parts, notes) = candidates(&names, &a.run, &s)?;
+    let range = shard.unwrap_or(Shard::WHOLE).members(s.cfg.members);
+    // The work: each part at its own rate, this shard's members.
+    let work = Work::monte_carlo(
+        &parts
+            .iter()
+            .map(|p| {
+                (
+                    p.0.clone(),
+                    McConfig {
+                        members: range.len(),
+                        ..p.2
+                    },
+                )
+            })
+            .collect::<Vec<_>>(),
+    );
+    if a.run.dry_run {
+        return work.dry_run(&a.run, "compare");
+    }
+    work.check(&a.run, "compare")?;
+    let t0 = std::time::Instant::now();
+    let mut candidates = Vec::new();
+    for (name, params, cfg) in &parts {
+        let own = Setup {
+            drive: s.drive.clone(),
+            cfg: *cfg,
+        };
+        let threads = crate::limits::threads(a.run.threads);
+        let m = simulate(params, &own, threads, name, range.clone())?;
+        candidates.push((name.clone(), cfg.rate_hz, m));
+    }
+    if let (Some(shard), Some(path)) = (shard, &a.output) {
+        let digests: Vec<(&str, &Params)> = parts.iter().map(|p| (p.0.as_str(), &p.1)).collect();
+        let file = ShardFile {
+            command: "compare".into(),
+            shard,
+            cfg: s.cfg,
+            drive: drive_name(&a.run).into(),
+            options: shard_options(&a.run, &digests)?,
+            requirements: reqs,
+            notes,
+            elapsed_s: t0.elapsed().as_secs_f64(),
+            parts: parts
+                .iter()
+                .zip(candidates)
+                .map(|(p, c)| ShardPart {
+                    name: c.0,
+                    axes: p.1.axes,
+                    rate_hz: c.1,
+                    members: c.2,
+                })
+                .collect(),
+        };
+        return write_shard(path, &file);
+    }
+    let mut ranking = Ranking::new(&candidates, &reqs, &s.cfg, drive_name(&a.run));
+    ranking.notes = notes;
+    let out = crate::cmd_merge::render_ranking(&ranking, &a.format)?;
+    // [outputs] The bar chart staged, the report printed, then the chart put in place.
+    let mut outs = crate::outputs::Outputs::new();
+    if let Some(path) = &a.plot {
+        let bars: Vec<(String, f64)> = ranking
+            .rows
+            .iter()
+            .map(|r| (r.part.clone(), r.p_all.unwrap_or(0.0)))
+            .collect();
+        let bytes = plot::draw_bars(
+            path,
+            "Probability that a part meets every requirement",
+            "parts meeting all requirements",
+            &bars,
+        )?;
+        outs.put(path, &bytes, format!("plotted to {}", path.display()))?;
+    }
+    out!("{out}");
+    crate::outputs::stdout_flush();
+    outs.commit()
+}
+
+/// `still` or `scenario`: what drives the members.
+fn drive_name(r: &RunArgs) -> &'static str {
+    if r.scenario.is_some() {
+        "scenario"
+    } else {
+        "still"
+    }
+}
+
+/// The candidates (name with † where figures were taken as perfect, parameters at their
+/// rate, run settings) and the notes naming the figures each lacks.
+#[allow(clippy::type_complexity)]
+fn candidates(
+    names: &[String],
+    r: &RunArgs,
+    s: &Setup,
+) -> Result<(Vec<(String, Params, McConfig)>, Vec<String>)> {
+    let mut parts = Vec::new();
+    let mut notes = Vec::new();
+    for n in names {
+        let spec = load_spec(n)?;
+        let (mut params, cfg) = part_at_rate(&spec, r, s, true)?;
+        let missing = params.apply_missing(r.missing);
+        if let Some(note) = crate::args::missing_note(&spec.name, r.missing, &missing) {
+            notes.push(note);
+        }
+        let dagger = !missing.is_empty() && r.missing == MissingPolicy::Zero;
+        let name = format!("{}{}", spec.name, if dagger { " †" } else { "" });
+        parts.push((name, params, cfg));
+    }
+    Ok((parts, notes))
+}
+
+/// The plain comparison's requirements from --tilt, --velocity-drift, --position-drift,
+/// --noise and --saturation-margin (at least one).
+fn requirements(a: &CompareArgs) -> Result<Vec<Requirement>> {
     let mut reqs = Vec::new();
     // A limit must be positive and finite: a part never meets a negative one.
     let positive = |text: &str, dim: Dimension, unit: &str, flag: &str| -> Result<f64> {
@@ -543,91 +792,7 @@ pub fn compare(a: CompareArgs) -> Result<()> {
     if reqs.is_empty() {
         bail!("give at least one requirement: --tilt, --velocity-drift, --position-drift, --noise or --saturation-margin");
     }
-    // [outputs] The plot checked before any work.
-    let mut plan = crate::outputs::Plan::new();
-    for n in &names {
-        plan.input("PART", std::path::Path::new(n));
-    }
-    if let Some(p) = &a.run.scenario {
-        plan.input("--scenario", p);
-    }
-    if let Some(p) = &a.plot {
-        plan.output("--plot", p, &["png", "svg"])?;
-    }
-    let s = setup(&a.run)?;
-    let mut parts = Vec::new();
-    let mut notes = Vec::new();
-    for n in &names {
-        let spec = load_spec(n)?;
-        let (mut params, cfg) = part_at_rate(&spec, &a.run, &s, true)?;
-        let missing = params.apply_missing(a.run.missing);
-        if let Some(note) = crate::args::missing_note(&spec.name, a.run.missing, &missing) {
-            notes.push(note);
-        }
-        let dagger = !missing.is_empty() && a.run.missing == MissingPolicy::Zero;
-        let name = format!("{}{}", spec.name, if dagger { " †" } else { "" });
-        parts.push((name, params, cfg));
-    }
-    // The work: each part at its own rate.
-    let work = Work::monte_carlo(&parts.iter().map(|p| (p.0.clone(), p.2)).collect::<Vec<_>>());
-    if a.run.dry_run {
-        return work.dry_run(&a.run, "compare");
-    }
-    work.check(&a.run, "compare")?;
-    let mut candidates = Vec::new();
-    for (name, params, cfg) in parts {
-        let own = Setup {
-            drive: s.drive.clone(),
-            cfg,
-        };
-        let m = simulate(&params, &own, crate::limits::threads(a.run.threads), &name)?;
-        candidates.push((name, cfg.rate_hz, m));
-    }
-    let drive = if a.run.scenario.is_some() {
-        "scenario"
-    } else {
-        "still"
-    };
-    let mut ranking = Ranking::new(&candidates, &reqs, &s.cfg, drive);
-    ranking.notes = notes;
-    let out = match a.format.as_str() {
-        "json" => serde_json::to_string_pretty(&ranking)? + "\n",
-        // Parts with figures taken as perfect are marked †: the notes go to stderr for
-        // CSV (to keep it CSV), under the table for Markdown.
-        "csv" => {
-            for n in &ranking.notes {
-                eprintln!("† {n}");
-            }
-            format!("{}\n{}", ranking.heading(), ranking.table().to_csv())
-        }
-        "markdown" => {
-            let mut t = format!("{}\n{}", ranking.heading(), ranking.table().to_markdown());
-            for n in &ranking.notes {
-                t.push_str(&format!("\n† {n}\n"));
-            }
-            t
-        }
-        _ => ranking.to_text(),
-    };
-    // [outputs] The bar chart staged, the report printed, then the chart put in place.
-    let mut outs = crate::outputs::Outputs::new();
-    if let Some(path) = &a.plot {
-        let bars: Vec<(String, f64)> = ranking
-            .rows
-            .iter()
-            .map(|r| (r.part.clone(), r.p_all.unwrap_or(0.0)))
-            .collect();
-        let bytes = plot::draw_bars(
-            path,
-            "Probability that a part meets every requirement",
-            "parts meeting all requirements",
-            &bars,
-        )?;
-        outs.put(path, &bytes, format!("plotted to {}", path.display()))?;
-    }
-    out!("{out}");
-    crate::outputs::stdout_flush();
-    outs.commit()
+    Ok(reqs)
 }
 
 /// A velocity such as `1m/s` or `0.5 km/h`.

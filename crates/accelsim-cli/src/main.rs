@@ -11,6 +11,7 @@ mod cmd_calibrate;
 mod cmd_decode;
 mod cmd_derive;
 mod cmd_gravity;
+mod cmd_merge;
 mod cmd_montecarlo;
 mod cmd_navigation;
 mod cmd_parts;
@@ -44,6 +45,7 @@ enum Command {
     Calibrate(Box<cmd_calibrate::Args>),
     Montecarlo(Box<cmd_montecarlo::Args>),
     Compare(Box<cmd_montecarlo::CompareArgs>),
+    Merge(cmd_merge::Args),
 }
 
 fn main() {
@@ -60,6 +62,7 @@ fn main() {
         Command::Calibrate(a) => cmd_calibrate::run(*a),
         Command::Montecarlo(a) => cmd_montecarlo::run(*a),
         Command::Compare(a) => cmd_montecarlo::compare(*a),
+        Command::Merge(a) => cmd_merge::run(a),
     };
     // Exit status: 0 done (also when a reader of standard output closed it early, as
     // `| head` does), 1 an output could not be written, 2 the command was refused for its

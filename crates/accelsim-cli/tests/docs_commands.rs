@@ -18,7 +18,9 @@
 //! `scripts/fuzz.sh`) are not run here (they would build, benchmark or fuzz the workspace
 //! from inside its own test run); what they name is checked instead: every `--test NAME`
 //! and `--bench NAME` is a file of the named package, every `--path DIR` and script path
-//! exists, every fuzz target named is a file of `fuzz/fuzz_targets/`.
+//! exists, every fuzz target named is a file of `fuzz/fuzz_targets/`. Python commands
+//! (`pip install ./python`, `python3 examples/python/….py`) are not run either: the folder
+//! must hold a `pyproject.toml`, the script must exist.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -168,6 +170,9 @@ fn check_toolchain(root: &Path, cmd: &DocCommand) -> Option<Result<(), String>> 
     if words.first() == Some(&"scripts/fuzz.sh") {
         return Some(check_fuzz(root, &words));
     }
+    if let Some(r) = check_python(root, &words) {
+        return Some(r);
+    }
     if !is_cargo && !is_bench {
         return None;
     }
@@ -205,6 +210,34 @@ fn check_toolchain(root: &Path, cmd: &DocCommand) -> Option<Result<(), String>> 
         Ok(())
     } else {
         Err(problems.join("; "))
+    })
+}
+
+/// Checks a Python command (not run: it would build the extension or need matplotlib):
+/// `pip install ./DIR` names a folder with a `pyproject.toml`, `python3 SCRIPT …` (or
+/// `python`) an existing script. `None` if `words` is neither.
+fn check_python(root: &Path, words: &[&str]) -> Option<Result<(), String>> {
+    let paths: Vec<&str> = match words {
+        ["pip" | "pip3", "install", rest @ ..] => rest
+            .iter()
+            .copied()
+            .filter(|w| w.starts_with("./"))
+            .collect(),
+        ["python" | "python3", script, ..] if script.ends_with(".py") => vec![*script],
+        _ => return None,
+    };
+    let missing: Vec<String> = paths
+        .iter()
+        .filter(|p| {
+            let path = root.join(p);
+            !(path.is_file() || path.join("pyproject.toml").is_file())
+        })
+        .map(|p| format!("{p}: no such script or Python package"))
+        .collect();
+    Some(if missing.is_empty() {
+        Ok(())
+    } else {
+        Err(missing.join("; "))
     })
 }
 

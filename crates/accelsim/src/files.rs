@@ -23,6 +23,9 @@ pub const TEMPERATURE_LIMIT: u64 = 256 << 20;
 /// rows of four float64 NPY columns.
 pub const RECORDING_LIMIT: u64 = 1 << 30;
 
+/// Largest Monte Carlo shard file (`accelsim merge`), bytes: about 3 M members.
+pub const SHARD_LIMIT: u64 = 1 << 30;
+
 /// "1 GiB", "16 MiB".
 fn size(bytes: u64) -> String {
     match bytes {

@@ -8,4 +8,5 @@ pub mod montecarlo;
 pub mod montecarlo_report;
 pub mod selection;
 pub mod selection_report;
+pub mod shard;
 pub mod strapdown;

@@ -76,6 +76,20 @@ pub fn run<S: Scenario + Clone + Sync>(
     cfg: &McConfig,
     progress: &(dyn Fn(usize) + Sync),
 ) -> Result<Vec<Metrics>, SimError> {
+    run_members(params, scenario, cfg, 0..cfg.members, progress)
+}
+
+/// [`run`] of the members `range` only (a shard of the run: see
+/// [`crate::analysis::shard`]); member k is the same bits in any range that holds it.
+/// `progress` is called with the number of this range's members finished.
+pub fn run_members<S: Scenario + Clone + Sync>(
+    params: &Params,
+    scenario: &S,
+    cfg: &McConfig,
+    range: std::ops::Range<usize>,
+    progress: &(dyn Fn(usize) + Sync),
+) -> Result<Vec<Metrics>, SimError> {
+    let count = range.len();
     // Validate once (rate, duration) before spawning.
     Simulator::new(
         Part::new(params, Instance::Typical),
@@ -83,12 +97,12 @@ pub fn run<S: Scenario + Clone + Sync>(
         sim_config(cfg, 0),
     )?;
     let done = std::sync::atomic::AtomicUsize::new(0);
-    let out: Result<Vec<Metrics>, SimError> = (0..cfg.members)
+    let out: Result<Vec<Metrics>, SimError> = range
         .into_par_iter()
         .map(|k| {
             let m = member(params, scenario, cfg, k);
             let d = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
-            if d % 64 == 0 || d == cfg.members {
+            if d % 64 == 0 || d == count {
                 progress(d);
             }
             m

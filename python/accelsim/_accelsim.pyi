@@ -1,0 +1,86 @@
+"""Type stubs of the native module (python/src/*.rs). Units: SI (s, Hz, m/s², V, °C)."""
+
+from typing import List, Optional, Sequence, Tuple, Union
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+
+SiteArg = Union[str, Sequence[float]]
+
+def parts() -> List[str]: ...
+def quantity(value: Union[float, str], dim: str, default_unit: str, what: str) -> float: ...
+def gravity(site: SiteArg = "kyiv", model: str = "paper") -> float:
+    """Local gravity, m/s²."""
+
+class Spec:
+    """A part's datasheet (TOML, datasheet units), validated and read into SI."""
+    @staticmethod
+    def load(name_or_path: str) -> "Spec": ...
+    @staticmethod
+    def from_toml(text: str, path: str = "<string>") -> "Spec": ...
+    @property
+    def name(self) -> str: ...
+    @property
+    def axes(self) -> str: ...
+    @property
+    def output(self) -> str: ...
+    @property
+    def datasheet(self) -> str: ...
+    @property
+    def toml(self) -> Optional[str]: ...
+    def derive_json(self, convention: str = "datasheet", instance: str = "typical",
+                    tolerance: str = "normal", missing: str = "zero") -> Tuple[str, str]: ...
+    def derive(self, convention: str = "datasheet", instance: str = "typical",
+               tolerance: str = "normal", missing: str = "zero") -> "Derivation": ...
+
+class Part:
+    """One physical sensor: spec, convention, instance (typical | worst | worst-low | seed:N)."""
+    def __init__(self, spec: Union[Spec, str], instance: str = "typical", tolerance: str = "normal",
+                 convention: str = "datasheet") -> None: ...
+    @property
+    def spec(self) -> Spec: ...
+    @property
+    def instance(self) -> str: ...
+
+class Simulation:
+    """A run read whole or in chunks; samples in m/s² (stage accel), V, counts or codes."""
+    def __init__(self, part: Part, duration: Optional[float] = None, rate: Optional[float] = None,
+                 scenario: Optional[str] = None, seed: int = 0, stage: str = "accel",
+                 truth: bool = False, orientation: Tuple[float, float, float] = (0.0, 0.0, 0.0),
+                 site: SiteArg = "kyiv", gravity_model: str = "paper", ideal: bool = False,
+                 noise: bool = True, odr: Optional[float] = None, supply: Optional[float] = None,
+                 adc_bits: Optional[int] = None, vref: Optional[float] = None,
+                 temperature: Union[None, float, Tuple[float, float, float]] = None,
+                 model: str = "general") -> None: ...
+    def __len__(self) -> int: ...
+    @property
+    def position(self) -> int: ...
+    @property
+    def rate(self) -> float: ...
+    @property
+    def gravity(self) -> float: ...
+    @property
+    def columns(self) -> List[str]: ...
+    def read(self, n: Optional[int] = None) -> Tuple[npt.NDArray[np.float64], npt.NDArray[np.float64],
+                                                     Optional[npt.NDArray[np.float64]]]: ...
+
+def allan_json(x: npt.NDArray[np.float64], rate: float, names: List[str],
+               taus: Optional[List[float]] = None, confidence: float = ...,
+               replicates: int = ...) -> Tuple[str, str]: ...
+def calibrate_json(x: npt.NDArray[np.float64], rate: float, gravity: float, method: str = "multi",
+                   window: float = 1.0, threshold: float = 3.0, min_still: float = 0.0,
+                   max_tilt: float = 15.0) -> Tuple[str, str, str]: ...
+def montecarlo_shard(command: str, parts: List[Union[Spec, str]], shard: Tuple[int, int] = (1, 1),
+                     members: int = 1000, seed: int = 1, duration: Optional[float] = None,
+                     rate: Optional[float] = None, scenario: Optional[str] = None,
+                     orientation: Tuple[float, float, float] = (0.0, 0.0, 0.0),
+                     site: SiteArg = "kyiv", tolerance: str = "normal", ideal: bool = False,
+                     missing: str = "zero", odr: Optional[float] = None,
+                     requirements: List[Tuple[str, float]] = ...,
+                     threads: Optional[int] = None) -> str: ...
+def merge_shards(shards: List[Tuple[str, str]]) -> dict: ...
+def shard_range(members: int, i: int, n: int) -> Tuple[int, int]: ...
+
+from . import Derivation  # noqa: E402

@@ -1,0 +1,248 @@
+"""Tests of the accelsim Python package: parity with the CLI (same bits), errors, GIL
+release, dtype and shape, Monte Carlo shards and Dask.
+
+The CLI binary is ACCELSIM_BIN, else target/release/accelsim, else target/debug/accelsim
+of the repository; without one the parity tests fail (they are not skipped)."""
+
+import json
+import os
+import pathlib
+import subprocess
+import threading
+import time
+
+import numpy as np
+import pytest
+
+import accelsim
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+TUMBLE = ROOT / "examples" / "scenarios" / "tumble.toml"
+
+
+def cli() -> str:
+    for c in (os.environ.get("ACCELSIM_BIN"), ROOT / "target/release/accelsim", ROOT / "target/debug/accelsim"):
+        if c and pathlib.Path(c).is_file():
+            return str(c)
+    pytest.fail("no accelsim binary: build it (cargo build --release -p accelsim-cli) or set ACCELSIM_BIN")
+
+
+def run(*args, cwd=None) -> subprocess.CompletedProcess:
+    return subprocess.run([cli(), *map(str, args)], capture_output=True, text=True, cwd=cwd, check=True)
+
+
+def same_bits(a: np.ndarray, b: np.ndarray) -> bool:
+    a, b = np.ascontiguousarray(a, dtype=np.float64), np.ascontiguousarray(b, dtype=np.float64)
+    return a.shape == b.shape and np.array_equal(a.view(np.uint64), b.view(np.uint64))
+
+
+# --- parts, specs, derivation -------------------------------------------------------------
+
+
+def test_parts_and_spec():
+    names = accelsim.parts()
+    assert "ADXL335" in names and len(names) == len(set(names))
+    s = accelsim.spec("adxl335")
+    assert (s.name, s.axes, s.output) == ("ADXL335", "xyz", "analog")
+    again = accelsim.Spec.from_toml(s.toml, "copy.toml")
+    assert again.name == "ADXL335"
+    d = s.derive(convention="paper")
+    assert d.convention == "paper" and d.steps and "ADXL335" in d.text
+    assert {c["axis"] for c in d.coefficients} == {"x", "y", "z"}
+
+
+def test_errors_name_file_line_field():
+    with pytest.raises(ValueError, match="did you mean"):
+        accelsim.spec("ADXL33")
+    text = accelsim.spec("ADXL335").toml.replace('"300 mV/g"', '"300 parsecs"', 1)
+    assert text != accelsim.spec("ADXL335").toml
+    with pytest.raises(ValueError, match=r"mine\.toml:\d+"):
+        accelsim.Spec.from_toml(text, "mine.toml")
+    with pytest.raises(ValueError, match="instance `seed:x`"):
+        accelsim.Part("ADXL335", instance="seed:x")
+    with pytest.raises(ValueError, match="rate"):
+        accelsim.simulate("ADXL335", duration=1, rate=-5)
+    with pytest.raises(ValueError, match="duration must be a time"):
+        accelsim.simulate("ADXL335", duration="3 Hz")
+
+
+def test_spec_file_error_matches_cli(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text(accelsim.spec("ADXL335").toml.replace('"300 mV/g"', '"300 parsecs"', 1))
+    with pytest.raises(ValueError) as e:
+        accelsim.spec(str(bad))
+    r = subprocess.run([cli(), "derive", str(bad)], capture_output=True, text=True)
+    assert r.returncode == 2
+    assert str(e.value).splitlines()[0] in r.stderr
+
+
+# --- simulation ---------------------------------------------------------------------------
+
+
+def test_dtype_shape_and_time():
+    x = accelsim.simulate(accelsim.Part("ADXL335", instance="seed:7"), duration=2, rate=500)
+    assert isinstance(x, np.ndarray) and isinstance(x, accelsim.Samples)
+    assert x.shape == (1000, 3) and x.dtype == np.float64 and x.flags["C_CONTIGUOUS"]
+    assert x.t.shape == (1000,) and x.t[0] == 0.0 and x.t[1] == 1 / 500
+    assert x.columns == ["ax_mps2", "ay_mps2", "az_mps2"] and x.truth is None
+    # Still and level: +1 local g on z (m/s²), within the part's ±3σ offset bound of a few hundred mg.
+    assert abs(np.mean(x[200:, 2]) - x.gravity) < 3.0
+    single = accelsim.simulate("ADXL1002", duration=1, rate=1000)
+    assert single.ndim == 2 and single.shape[1] == len(accelsim.spec("ADXL1002").axes)
+
+
+@pytest.mark.parametrize("extra", [[], ["--stage", "counts"], ["--ideal"]])
+def test_same_bits_as_cli_npy(tmp_path, extra):
+    out = tmp_path / "run.npy"
+    run("simulate", "ADXL335", "--duration", "20s", "--rate", "1kHz", "--instance", "seed:7",
+        "--seed", "3", "--units", "mps2", *extra, "-o", out)
+    kw = {"stage": "counts"} if "counts" in extra else {}
+    if "--ideal" in extra:
+        kw["ideal"] = True
+    x = accelsim.simulate(accelsim.Part("ADXL335", instance="seed:7"), duration="20s", rate="1kHz", seed=3, **kw)
+    assert same_bits(np.load(out), x.to_numpy())
+
+
+def test_same_bits_as_cli_with_scenario_and_truth(tmp_path):
+    out = tmp_path / "tumble.npy"
+    run("simulate", "ADXL355", "--scenario", TUMBLE, "--duration", "40s", "--truth", "--seed", "5",
+        "--units", "mps2", "-o", out)
+    x = accelsim.simulate("ADXL355", duration=40, scenario=TUMBLE, truth=True, seed=5)
+    assert same_bits(np.load(out), np.column_stack([x.t, x, x.truth]))
+
+
+def test_chunks_are_the_whole_run():
+    part = accelsim.Part("ADXL345", instance="seed:2")
+    whole = accelsim.simulate(part, duration=30, seed=9)
+    pieces = list(accelsim.chunks(part, duration=30, seed=9, chunk=777))
+    assert [len(p) for p in pieces[:-1]] == [777] * (len(pieces) - 1)
+    assert same_bits(np.concatenate(pieces), whole)
+    assert same_bits(np.concatenate([p.t for p in pieces]), whole.t)
+
+
+def _progress_while(work) -> float:
+    """The main thread's share of its solo loop speed while ``work`` runs in a thread."""
+    def spin(seconds):
+        n, end = 0, time.perf_counter() + seconds
+        while time.perf_counter() < end:
+            n += 1
+        return n / seconds
+    solo = spin(0.2)
+    started = threading.Event()
+    failed = []
+
+    def target():
+        started.set()
+        try:
+            work()
+        except BaseException as e:  # re-raised below, in the test's thread
+            failed.append(e)
+
+    t = threading.Thread(target=target)
+    t.start()
+    started.wait()
+    n, t0 = 0, time.perf_counter()
+    while t.is_alive():
+        n += 1
+    elapsed = time.perf_counter() - t0
+    t.join()
+    if failed:
+        raise failed[0]
+    assert elapsed > 0.05, "the work was too short to tell"
+    return n / elapsed / solo
+
+
+def test_gil_released_during_simulation_and_analysis():
+    # Held, the main thread would run only in the switch intervals (5 ms) before the
+    # native call: a share near 0. Released, it keeps a large share of its solo speed
+    # (2 cores; on one busy core the threads alternate: still well above 0.1).
+    part = accelsim.Part("ADXL335", instance="seed:1")
+    assert _progress_while(lambda: accelsim.simulate(part, duration=3600, rate=1000)) > 0.1
+    x = accelsim.simulate(part, duration=600, rate=1000)
+    assert _progress_while(lambda: accelsim.allan(x[:, 0], 1000, replicates=0)) > 0.1
+    assert _progress_while(lambda: accelsim.montecarlo("ADXL335", n=40, duration=60, threads=1)) > 0.1
+
+
+# --- analysis ------------------------------------------------------------------------------
+
+
+def test_allan_of_white_noise():
+    rng = np.random.default_rng(1)
+    sigma, rate, n = 0.01, 100.0, 200_000
+    r = accelsim.allan(rng.normal(0, sigma, n), rate, replicates=0)
+    assert r.adev.shape == (len(r.tau), 1) and r.ci.shape == (len(r.tau), 1, 2)
+    assert np.all(r.ci[:, 0, 0] <= r.adev[:, 0]) and np.all(r.adev[:, 0] <= r.ci[:, 0, 1])
+    # White noise sampled at f_s: ν = σ·√(2/f_s) (one-sided); the fit's relative error is
+    # about 1/√N ≈ 0.2 %, so 5 % is a loose bound that a wrong unit or factor √2 would fail.
+    nu = r.fit[0]["white"]["value"]
+    assert abs(nu / (sigma * np.sqrt(2 / rate)) - 1) < 0.05
+    assert abs(r.fit_adev(r.tau[:1])[0] / r.adev[0, 0] - 1) < 0.05
+
+
+def test_calibrate_a_tumble():
+    x = accelsim.simulate(accelsim.Part("ADXL355", instance="seed:4"), scenario=TUMBLE, seed=1)
+    c = accelsim.calibrate(x, x.rate)
+    assert len(c.windows) >= 12
+    assert c.after_mg["max_abs_mg"] < c.before_mg["max_abs_mg"]
+    assert "[calibration]" in c.params_toml or "method" in c.params_toml
+    with pytest.raises(ValueError, match="columns"):
+        accelsim.calibrate(x[:, :2], x.rate)
+
+
+# --- Monte Carlo, shards, merge -------------------------------------------------------------
+
+
+def drop_elapsed(d):
+    return {k: v for k, v in d.items() if k != "elapsed_s"}
+
+
+def test_montecarlo_matches_cli(tmp_path):
+    df = accelsim.montecarlo("ADXL335", n=12, duration=2, seed=4)
+    assert len(df) == 12 and list(df["index"]) == list(range(12))
+    r = run("montecarlo", "ADXL335", "-n", "12", "--duration", "2s", "--seed", "4", "--json",
+            "-o", tmp_path / "m.csv")
+    assert drop_elapsed(json.loads(r.stdout)) == drop_elapsed(df.attrs["statistics"])
+    run("montecarlo", "ADXL335", "-n", "12", "--duration", "2s", "--seed", "4", "--shard", "1/1",
+        "-o", tmp_path / "s.csv")
+    mine = [l for l in df.attrs["shard"].splitlines() if not l.startswith("# elapsed_s")]
+    cli_shard = [l for l in (tmp_path / "s.csv").read_text().splitlines() if not l.startswith("# elapsed_s")]
+    assert mine == cli_shard
+
+
+@pytest.mark.parametrize("n", [1, 3, 7])
+def test_shards_merge_to_the_whole_run(n):
+    whole = accelsim.montecarlo("LSM6DSO", n=10, duration=1, seed=2)
+    shards = [accelsim.montecarlo_shard("LSM6DSO", (i, n), n=10, duration=1, seed=2) for i in range(n, 0, -1)]
+    merged = accelsim.merge(shards)
+    assert merged.equals(whole)
+    assert drop_elapsed(merged.attrs["statistics"]) == drop_elapsed(whole.attrs["statistics"])
+
+
+def test_merge_refuses_inconsistent_shards():
+    a = accelsim.montecarlo_shard("ADXL335", (1, 2), n=4, duration=1)
+    b = accelsim.montecarlo_shard("ADXL335", (2, 2), n=4, duration=1, seed=99)
+    with pytest.raises(ValueError, match="shards missing: 2/2"):
+        accelsim.merge([("a.csv", a)])
+    with pytest.raises(ValueError, match="a.csv and b.csv are not shards of one run: the seed differs"):
+        accelsim.merge([("a.csv", a), ("b.csv", b)])
+    with pytest.raises(ValueError, match=r"x\.csv:1: format"):
+        accelsim.merge([("x.csv", "index,a\n1,2\n")])
+
+
+def test_compare_ranks_like_cli():
+    ranking = accelsim.compare(["ADXL355", "ADXL345"], tilt="0.5deg", velocity_drift=1.0, n=10, duration=2)
+    assert list(ranking["rank"]) == [1, 2]
+    r = run("compare", "ADXL355", "ADXL345", "--tilt", "0.5deg", "--velocity-drift", "1m/s", "-n", "10",
+            "--duration", "2s", "--format", "json")
+    assert json.loads(r.stdout) == ranking.attrs["statistics"]
+
+
+def test_dask_local_cluster_gives_the_same_members():
+    import distributed
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster, distributed.Client(cluster) as client:
+        fanned = accelsim.montecarlo("ADXL335", n=16, duration=2, seed=3, client=client, shards=5)
+        ranked = accelsim.compare(["ADXL355", "BMI088"], tilt=0.5, n=8, duration=1, client=client, shards=3)
+    assert fanned.equals(accelsim.montecarlo("ADXL335", n=16, duration=2, seed=3))
+    local = accelsim.compare(["ADXL355", "BMI088"], tilt=0.5, n=8, duration=1)
+    assert ranked.attrs["statistics"] == local.attrs["statistics"]

@@ -78,56 +78,17 @@ pub fn montecarlo_shard(
     }
     let policy = crate::common::missing(missing)?;
     let st = site.site()?;
-    let g = gravity_mps2(GravityModel::Paper, st.lat_deg, st.height_m).map_err(value_error)?;
-    let (motion, scenario_text) = match &scenario {
-        Some(p) => {
-            let text = accelsim::files::read_to_string_capped(
-                std::path::Path::new(p),
-                accelsim::files::SCENARIO_LIMIT,
-            )
-            .map_err(|e| value_error(format!("cannot read scenario file {p}: {e}")))?;
-            let m =
-                accelsim::world::scenario_file::parse_scenario(&text, p, g).map_err(value_error)?;
-            (Some(m), Some(text))
-        }
-        None => (None, None),
-    };
-    let duration = duration.unwrap_or_else(|| motion.as_ref().map_or(60.0, |m| m.duration_s()));
-    let base_rate = rate.unwrap_or(100.0);
-    if !(base_rate.is_finite()
-        && base_rate > 0.0
-        && duration.is_finite()
-        && duration * base_rate >= 1.0)
-    {
-        return Err(value_error(format!(
-            "duration {duration} s at rate {base_rate} Hz: give a positive rate and at least one sample (duration ≥ 1/rate)"
-        )));
-    }
-    let cfg = McConfig {
+    let (motion, scenario_text, cfg) = run_setup(
+        &st,
+        scenario.as_deref(),
+        duration,
+        rate,
         members,
         seed,
-        tolerance: crate::common::tolerance(tolerance)?,
-        rate_hz: base_rate,
-        duration_s: duration,
-        white_noise: true,
-        chain: if ideal {
-            Chain::default()
-        } else {
-            Chain::full()
-        },
-    };
-    let mut candidates = Vec::new();
-    let mut notes = Vec::new();
-    for p in parts {
-        let spec = p.spec()?.spec;
-        let (mut params, rate_hz) =
-            at_rate(&spec, cfg.rate_hz, rate.is_some() && !compare, odr, compare)?;
-        let lacking = params.apply_missing(policy);
-        notes.extend(missing_note(&spec.name, policy, &lacking));
-        let dagger = compare && !lacking.is_empty() && policy == MissingPolicy::Zero;
-        let name = format!("{}{}", spec.name, if dagger { " †" } else { "" });
-        candidates.push((name, spec.axes, params, rate_hz));
-    }
+        tolerance,
+        ideal,
+    )?;
+    let (candidates, notes) = candidates(parts, cfg.rate_hz, rate.is_some(), odr, compare, policy)?;
     let digests: Vec<(&str, &Params)> = candidates.iter().map(|c| (c.0.as_str(), &c.2)).collect();
     let still = motion
         .is_none()
@@ -139,6 +100,7 @@ pub fn montecarlo_shard(
         missing,
         &digests,
     );
+    let g = gravity_mps2(GravityModel::Paper, st.lat_deg, st.height_m).map_err(value_error)?;
     let drive = Drive::new(motion, orientation, g);
     let range = shard.members(members);
     let t0 = std::time::Instant::now();
@@ -188,6 +150,88 @@ pub fn montecarlo_shard(
         parts,
     };
     Ok(file.to_text())
+}
+
+/// The run's scenario (and its text), and its settings, as `accelsim montecarlo` sets
+/// them up (default 60 s or the scenario's, 100 Hz, the full chain unless `ideal`).
+#[allow(clippy::too_many_arguments)]
+fn run_setup(
+    st: &accelsim::world::gravity::Site,
+    scenario: Option<&str>,
+    duration: Option<f64>,
+    rate: Option<f64>,
+    members: usize,
+    seed: u64,
+    tolerance: &str,
+    ideal: bool,
+) -> PyResult<(Option<Motion>, Option<String>, McConfig)> {
+    let g = gravity_mps2(GravityModel::Paper, st.lat_deg, st.height_m).map_err(value_error)?;
+    let (motion, scenario_text) = match scenario {
+        Some(p) => {
+            let text = accelsim::files::read_to_string_capped(
+                std::path::Path::new(p),
+                accelsim::files::SCENARIO_LIMIT,
+            )
+            .map_err(|e| value_error(format!("cannot read scenario file {p}: {e}")))?;
+            let m =
+                accelsim::world::scenario_file::parse_scenario(&text, p, g).map_err(value_error)?;
+            (Some(m), Some(text))
+        }
+        None => (None, None),
+    };
+    let duration = duration.unwrap_or_else(|| motion.as_ref().map_or(60.0, |m| m.duration_s()));
+    let base_rate = rate.unwrap_or(100.0);
+    if !(base_rate.is_finite()
+        && base_rate > 0.0
+        && duration.is_finite()
+        && duration * base_rate >= 1.0)
+    {
+        return Err(value_error(format!(
+            "duration {duration} s at rate {base_rate} Hz: give a positive rate and at least one sample (duration ≥ 1/rate)"
+        )));
+    }
+    let cfg = McConfig {
+        members,
+        seed,
+        tolerance: crate::common::tolerance(tolerance)?,
+        rate_hz: base_rate,
+        duration_s: duration,
+        white_noise: true,
+        chain: if ideal {
+            Chain::default()
+        } else {
+            Chain::full()
+        },
+    };
+    Ok((motion, scenario_text, cfg))
+}
+
+/// Each candidate at its rate (name with † in `compare` where figures were taken as
+/// perfect, axes, parameters, rate), and the notes on the figures each lacks.
+#[allow(clippy::type_complexity)]
+fn candidates(
+    parts: Vec<SpecArg>,
+    rate: f64,
+    explicit_rate: bool,
+    odr: Option<f64>,
+    compare: bool,
+    policy: MissingPolicy,
+) -> PyResult<(
+    Vec<(String, accelsim::spec::AxisSet, Params, f64)>,
+    Vec<String>,
+)> {
+    let mut candidates = Vec::new();
+    let mut notes = Vec::new();
+    for p in parts {
+        let spec = p.spec()?.spec;
+        let (mut params, rate_hz) = at_rate(&spec, rate, explicit_rate && !compare, odr, compare)?;
+        let lacking = params.apply_missing(policy);
+        notes.extend(missing_note(&spec.name, policy, &lacking));
+        let dagger = compare && !lacking.is_empty() && policy == MissingPolicy::Zero;
+        let name = format!("{}{}", spec.name, if dagger { " †" } else { "" });
+        candidates.push((name, spec.axes, params, rate_hz));
+    }
+    Ok((candidates, notes))
 }
 
 /// Still at an orientation, or a scenario.

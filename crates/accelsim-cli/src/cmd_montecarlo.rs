@@ -692,10 +692,15 @@ pub fn compare(a: CompareArgs) -> Result<()> {
     }
     let mut ranking = Ranking::new(&candidates, &reqs, &s.cfg, drive_name(&a.run));
     ranking.notes = notes;
-    let out = crate::cmd_merge::render_ranking(&ranking, &a.format)?;
+    report_ranking(&ranking, &a.format, a.plot.as_ref())
+}
+
+/// Prints the ranking in `format` and writes its bar chart (`--plot`).
+fn report_ranking(ranking: &Ranking, format: &str, plot_path: Option<&PathBuf>) -> Result<()> {
+    let out = crate::cmd_merge::render_ranking(ranking, format)?;
     // [outputs] The bar chart staged, the report printed, then the chart put in place.
     let mut outs = crate::outputs::Outputs::new();
-    if let Some(path) = &a.plot {
+    if let Some(path) = plot_path {
         let bars: Vec<(String, f64)> = ranking
             .rows
             .iter()

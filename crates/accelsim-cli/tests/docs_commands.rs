@@ -327,6 +327,33 @@ fn fuzz_script_commands_are_checked_not_run() {
 }
 
 #[test]
+fn python_commands_are_checked_not_run() {
+    let root = repo_root();
+    let cmd = |text: &str| DocCommand {
+        file: "x.md".into(),
+        line: 1,
+        text: text.into(),
+        dry_run: false,
+    };
+    assert_eq!(
+        check_toolchain(&root, &cmd("pip install ./python")),
+        Some(Ok(()))
+    );
+    assert_eq!(
+        check_toolchain(&root, &cmd("python3 examples/python/fig4_and_allan.py")),
+        Some(Ok(()))
+    );
+    assert!(matches!(
+        check_toolchain(&root, &cmd("pip install ./no-such-package")),
+        Some(Err(_))
+    ));
+    assert!(matches!(
+        check_toolchain(&root, &cmd("python3 examples/python/missing.py")),
+        Some(Err(_))
+    ));
+}
+
+#[test]
 fn every_documented_command_runs_as_written() {
     let root = repo_root();
     let commands = all_commands(&root);

@@ -134,9 +134,11 @@ fn parse_requirement(text: &str) -> Result<Requirement, String> {
         "position_m" => Requirement::PositionM(x),
         "noise_mps2" => Requirement::NoiseMps2(x),
         "saturation_margin" => Requirement::SaturationMargin(x),
-        _ => return Err(format!(
+        _ => {
+            return Err(format!(
             "`{k}`: valid are tilt_deg, velocity_mps, position_m, noise_mps2, saturation_margin"
-        )),
+        ))
+        }
     })
 }
 

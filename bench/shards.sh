@@ -3,12 +3,12 @@
 # costs beyond its members, and what `accelsim merge` costs per member.
 #
 #   bash bench/shards.sh                 # from the repository root
-#   MEMBERS=8 bash bench/shards.sh       # members of the 1 h runs (default 6)
+#   MEMBERS=8 bash bench/shards.sh       # members of the 1 h runs (default 40)
 #
 # 1. Per-member cost of a 1 h run at 100 Hz (360 000 samples), one thread, for an analog
 #    (ADXL335) and a digital part (LSM6DSO at its 104 Hz ODR): the run's own elapsed_s
 #    (montecarlo --json) over its members.
-# 2. Shard overhead: 64 members × 60 s run once whole (--threads 1), then as 8 shards run one
+# 2. Shard overhead: 640 members × 60 s run once whole (--threads 1), then as 8 shards run one
 #    after another (8 processes, --threads 1, each writing its shard file) plus the merge:
 #    the difference is what splitting costs; and the fixed cost of one shard process with
 #    1 member of 1 s.
@@ -16,7 +16,7 @@
 set -euo pipefail
 
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
-MEMBERS=${MEMBERS:-6}
+MEMBERS=${MEMBERS:-40}
 WORK=$(mktemp -d "${TMPDIR:-/tmp}/accelsim-shards.XXXXXX")
 trap 'rm -rf "$WORK"' EXIT
 cargo build --release --quiet -p accelsim-cli
@@ -31,11 +31,11 @@ for part in ADXL335 LSM6DSO; do
     echo "$part: $e s for $MEMBERS members = $(echo "$e / $MEMBERS" | bc -l | cut -c1-6) s per member = $(echo "$MEMBERS / $e" | bc -l | cut -c1-6) members/s per core"
 done
 
-echo "--- 2. shard overhead: 64 members × 60 s, whole vs 8 shards + merge (1 thread each)"
-t0=$(now); "$A" montecarlo ADXL335 -n 64 --duration 60s --threads 1 -o whole.csv 2>/dev/null >/dev/null; t1=$(now)
+echo "--- 2. shard overhead: 640 members × 60 s, whole vs 8 shards + merge (1 thread each)"
+t0=$(now); "$A" montecarlo ADXL335 -n 640 --duration 60s --threads 1 -o whole.csv 2>/dev/null >/dev/null; t1=$(now)
 whole=$(echo "$t1 - $t0" | bc -l)
 t0=$(now)
-for i in $(seq 8); do "$A" montecarlo ADXL335 -n 64 --duration 60s --threads 1 --shard "$i/8" -o "s-$i.csv" 2>/dev/null; done
+for i in $(seq 8); do "$A" montecarlo ADXL335 -n 640 --duration 60s --threads 1 --shard "$i/8" -o "s-$i.csv" 2>/dev/null; done
 t1=$(now)
 "$A" merge s-*.csv -o merged.csv >/dev/null 2>&1; t2=$(now)
 cmp whole.csv merged.csv
@@ -53,5 +53,5 @@ for i in $(seq 100); do "$A" montecarlo ADXL335 -n 10000 --duration 10s --thread
 bytes=$(cat m-*.csv | wc -c)
 t0=$(now); "$A" merge m-*.csv --json -o all.csv >/dev/null 2>&1; t1=$(now)
 printf 'merge of 10000 members in 100 files (%d bytes, %.0f bytes per member): %.3f s = %.1f µs per member\n' \
-    "$bytes" "$(echo "$bytes / 10000" | bc -l)" "$(echo "$t1 - $t0" | bc -l)" "$(echo "($t1 - $t0) * 1e6 / 10000" | bc -l)"
+    "$bytes" "$(echo "$bytes / 10000" | bc -l)" "$(echo "$t1 - $t0" | bc -l)" "$(echo "($t1 - $t0) * 1000000 / 10000" | bc -l)"
 nproc; uptime

@@ -208,7 +208,7 @@ pub(crate) fn instance(text: &str, tolerance: Tolerance) -> PyResult<Instance> {
 #[pyclass(module = "accelsim", frozen, from_py_object)]
 #[derive(Clone)]
 pub struct Spec {
-    pub(crate) spec: accelsim::Spec,
+    pub(crate) spec: std::sync::Arc<accelsim::Spec>,
     toml: Option<String>,
 }
 
@@ -225,13 +225,13 @@ impl Spec {
                 })?;
             let spec = parse_spec(&text, &path.display().to_string()).map_err(value_error)?;
             return Ok(Spec {
-                spec,
+                spec: spec.into(),
                 toml: Some(text),
             });
         }
         match catalog::get(name_or_path) {
             Some(spec) => Ok(Spec {
-                spec: spec.map_err(value_error)?,
+                spec: spec.map_err(value_error)?.into(),
                 toml: catalog::text(name_or_path).map(String::from),
             }),
             None => {
@@ -252,7 +252,7 @@ impl Spec {
     pub fn from_toml(text: &str, path: &str) -> PyResult<Spec> {
         let spec = parse_spec(text, path).map_err(value_error)?;
         Ok(Spec {
-            spec,
+            spec: spec.into(),
             toml: Some(text.to_string()),
         })
     }

@@ -120,47 +120,61 @@ def test_chunks_are_the_whole_run():
     assert same_bits(np.concatenate([p.t for p in pieces]), whole.t)
 
 
-def _progress_while(work) -> float:
-    """The main thread's share of its solo loop speed while ``work`` runs in a thread."""
-    def spin(seconds):
-        n, end = 0, time.perf_counter() + seconds
-        while time.perf_counter() < end:
-            n += 1
-        return n / seconds
-    solo = spin(0.2)
-    started = threading.Event()
-    failed = []
+def _main_thread_share_during(work) -> float:
+    """The fraction of time inside calls of ``work`` (made by another thread) in which the
+    main thread ran: the calls' insides, 20 ms cut off at each end, in 5 ms bins; a bin
+    counts when the main thread's loop stamped a time in it. A call that holds the GIL
+    leaves the main thread no bin inside it (it can run only between calls and, on a busy
+    machine, for a switch interval or two at either end — the cut-off ends)."""
+    calls, failed, done = [], [], threading.Event()
 
     def target():
-        started.set()
         try:
-            work()
+            end = time.perf_counter() + 0.4  # repeated for at least 0.4 s
+            while time.perf_counter() < end:
+                t0 = time.perf_counter()
+                work()
+                calls.append((t0, time.perf_counter()))
         except BaseException as e:  # re-raised below, in the test's thread
             failed.append(e)
+        finally:
+            done.set()
 
+    stamps = []
     t = threading.Thread(target=target)
     t.start()
-    started.wait()
-    n, t0 = 0, time.perf_counter()
-    while t.is_alive():
-        n += 1
-    elapsed = time.perf_counter() - t0
+    while not done.is_set():
+        stamps.append(time.perf_counter())
     t.join()
     if failed:
         raise failed[0]
-    assert elapsed > 0.05, "the work was too short to tell"
-    return n / elapsed / solo
+    stamps = np.asarray(stamps)
+    hit, bins = 0, 0
+    for a, b in calls:
+        edges = np.arange(a + 0.020, b - 0.020, 0.005)
+        if len(edges) < 2:
+            continue
+        counts, _ = np.histogram(stamps, bins=edges)
+        hit += int(np.count_nonzero(counts))
+        bins += len(counts)
+    assert bins >= 20, "the calls were too short to tell"
+    return hit / bins
+
+
+def test_the_gil_test_tells_a_held_gil():
+    text = "ab" * 20_000_000  # str.replace holds the GIL throughout (≈ 0.1–0.3 s here)
+    assert _main_thread_share_during(lambda: text.replace("a", "xy")) < 0.05
 
 
 def test_gil_released_during_simulation_and_analysis():
-    # Held, the main thread would run only in the switch intervals (5 ms) before the
-    # native call: a share near 0. Released, it keeps a large share of its solo speed
-    # (2 cores; on one busy core the threads alternate: still well above 0.1).
+    # Held, the main thread runs in (almost) no bin inside a call (str.replace above: < 5 %).
+    # Released, it runs in most of them (0.6–1.0 on 2 busy shared cores); a quarter is a
+    # bound a held GIL cannot reach.
     part = accelsim.Part("ADXL335", instance="seed:1")
-    assert _progress_while(lambda: accelsim.simulate(part, duration=3600, rate=1000)) > 0.1
-    x = accelsim.simulate(part, duration=600, rate=1000)
-    assert _progress_while(lambda: accelsim.allan(x[:, 0], 1000, replicates=0)) > 0.1
-    assert _progress_while(lambda: accelsim.montecarlo("ADXL335", n=40, duration=60, threads=1)) > 0.1
+    assert _main_thread_share_during(lambda: accelsim.simulate(part, duration=3600, rate=1000)) > 0.25
+    x = accelsim.simulate(part, duration=3600, rate=1000)
+    assert _main_thread_share_during(lambda: accelsim.allan(x[:, 0], 1000, replicates=0)) > 0.25
+    assert _main_thread_share_during(lambda: accelsim.montecarlo("ADXL335", n=100, duration=600, threads=1)) > 0.25
 
 
 # --- analysis ------------------------------------------------------------------------------

@@ -11,6 +11,7 @@ mod cmd_calibrate;
 mod cmd_decode;
 mod cmd_derive;
 mod cmd_gravity;
+mod cmd_merge;
 mod cmd_montecarlo;
 mod cmd_navigation;
 mod cmd_parts;
@@ -47,6 +48,7 @@ enum Command {
     Montecarlo(Box<cmd_montecarlo::Args>),
     Compare(Box<cmd_montecarlo::CompareArgs>),
     Report(Box<cmd_report::Args>),
+    Merge(cmd_merge::Args),
 }
 
 fn main() {
@@ -64,6 +66,7 @@ fn main() {
         Command::Montecarlo(a) => cmd_montecarlo::run(*a),
         Command::Compare(a) => cmd_montecarlo::compare(*a),
         Command::Report(a) => cmd_report::run(*a),
+        Command::Merge(a) => cmd_merge::run(a),
     };
     // Exit status: 0 done (also when a reader of standard output closed it early, as
     // `| head` does), 1 an output could not be written, 2 the command was refused for its

@@ -19,6 +19,7 @@ pub mod report_request;
 pub mod selection;
 pub mod selection_page;
 pub mod selection_report;
+pub mod shard;
 pub mod strapdown;
 
 use crate::signal::sim::{Sample, Simulator};

@@ -127,6 +127,7 @@ fn args_of(req: &ReportRequest, a: &Args) -> Result<(RunArgs, NavArgs)> {
         missing: crate::args::missing(&req.missing).map_err(|e| anyhow!("{e}"))?,
         force: a.force,
         dry_run: a.dry_run,
+        shard: None,
     };
     let nav = NavArgs {
         position_error: req.position_error.clone(),

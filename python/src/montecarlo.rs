@@ -5,7 +5,7 @@
 use accelsim::analysis::montecarlo::{run_members, McConfig, Requirement};
 use accelsim::analysis::montecarlo_report::{McStatistics, Ranking};
 use accelsim::analysis::shard::{merge, run_options, Shard, ShardFile, ShardPart};
-use accelsim::model::params::{derive, Convention, MissingFigure, MissingPolicy, Params};
+use accelsim::model::params::{derive, Convention, MissingPolicy, Params};
 use accelsim::signal::sim::Chain;
 use accelsim::world::gravity::{gravity_mps2, GravityModel};
 use accelsim::world::motion::Motion;
@@ -226,7 +226,9 @@ fn candidates(
         let spec = p.spec()?.spec;
         let (mut params, rate_hz) = at_rate(&spec, rate, explicit_rate && !compare, odr, compare)?;
         let lacking = params.apply_missing(policy);
-        notes.extend(missing_note(&spec.name, policy, &lacking));
+        notes.extend(accelsim::model::params::missing_note(
+            &spec.name, policy, &lacking,
+        ));
         let dagger = compare && !lacking.is_empty() && policy == MissingPolicy::Zero;
         let name = format!("{}{}", spec.name, if dagger { " †" } else { "" });
         candidates.push((name, spec.axes, params, rate_hz));
@@ -313,40 +315,6 @@ fn requirement(kind: &str, x: f64) -> PyResult<Requirement> {
         "saturation_margin" => return Err(value_error(format!("saturation_margin {x}: give a fraction of the range in 0 … 1, e.g. 0.2"))),
         _ => return Err(value_error(format!("requirement `{kind}`: valid are tilt_deg, velocity_mps, position_m, noise_mps2, saturation_margin"))),
     })
-}
-
-/// The CLI's note on the figures a spec lacks (`crates/accelsim-cli/src/args.rs`,
-/// `missing_note`), word for word, so shards from here and from the CLI merge together.
-fn missing_note(part: &str, policy: MissingPolicy, list: &[MissingFigure]) -> Option<String> {
-    use accelsim::model::params::{trim, MISSING_CHECKED};
-    if list.is_empty() {
-        return None;
-    }
-    let items: Vec<String> = list
-        .iter()
-        .map(|m| {
-            let unit = MISSING_CHECKED[m.which].1;
-            let v = if m.used_si == 0.0 && policy == MissingPolicy::Conservative {
-                "0 (no part of its class gives it)".to_string()
-            } else if unit.is_empty() {
-                trim(m.used_si)
-            } else {
-                format!(
-                    "{} {unit}",
-                    trim(accelsim::spec::units::to_unit(m.used_si, unit))
-                )
-            };
-            format!("{} → {v}", m.name())
-        })
-        .collect();
-    Some(format!(
-        "{part}: not in the spec (or typical only): {} ({})",
-        items.join(", "),
-        match policy {
-            MissingPolicy::Zero => "taken as perfect; --missing conservative uses the class figure",
-            MissingPolicy::Conservative => "the class figure, docs/MODEL.md",
-        }
-    ))
 }
 
 /// Merges shard texts `(name, text)` as `accelsim merge`: a dict with `command`, `json`

@@ -191,43 +191,7 @@ pub fn missing(text: &str) -> Result<accelsim::model::params::MissingPolicy, Str
     }
 }
 
-/// One line naming the figures `part` lacks and what they became (None if it lacks none).
-pub fn missing_note(
-    part: &str,
-    policy: accelsim::model::params::MissingPolicy,
-    list: &[accelsim::model::params::MissingFigure],
-) -> Option<String> {
-    use accelsim::model::params::trim;
-    use accelsim::model::params::{MissingPolicy, MISSING_CHECKED};
-    if list.is_empty() {
-        return None;
-    }
-    let items: Vec<String> = list
-        .iter()
-        .map(|m| {
-            let unit = MISSING_CHECKED[m.which].1;
-            let v = if m.used_si == 0.0 && policy == MissingPolicy::Conservative {
-                "0 (no part of its class gives it)".to_string()
-            } else if unit.is_empty() {
-                trim(m.used_si)
-            } else {
-                format!(
-                    "{} {unit}",
-                    trim(accelsim::spec::units::to_unit(m.used_si, unit))
-                )
-            };
-            format!("{} → {v}", m.name())
-        })
-        .collect();
-    Some(format!(
-        "{part}: not in the spec (or typical only): {} ({})",
-        items.join(", "),
-        match policy {
-            MissingPolicy::Zero => "taken as perfect; --missing conservative uses the class figure",
-            MissingPolicy::Conservative => "the class figure, docs/MODEL.md",
-        }
-    ))
-}
+pub use accelsim::model::params::missing_note;
 
 /// Reads a scenario file under local gravity `g` (m/s²).
 pub fn load_scenario(path: &Path, g: f64) -> Result<accelsim::world::motion::Motion> {

@@ -367,6 +367,41 @@ impl MissingFigure {
     }
 }
 
+/// One line naming the figures `part` lacks and what they became under `policy` (in the
+/// datasheet units of [`MISSING_CHECKED`]), e.g. `ADXL355: not in the spec (or typical
+/// only): package alignment θ_pkg → 17.4533 mrad (the class figure, docs/MODEL.md)`; None
+/// if it lacks none. The CLI, the Python package and the shard files carry this text.
+pub fn missing_note(part: &str, policy: MissingPolicy, list: &[MissingFigure]) -> Option<String> {
+    if list.is_empty() {
+        return None;
+    }
+    let items: Vec<String> = list
+        .iter()
+        .map(|m| {
+            let unit = MISSING_CHECKED[m.which].1;
+            let v = if m.used_si == 0.0 && policy == MissingPolicy::Conservative {
+                "0 (no part of its class gives it)".to_string()
+            } else if unit.is_empty() {
+                trim(m.used_si)
+            } else {
+                format!(
+                    "{} {unit}",
+                    trim(crate::spec::units::to_unit(m.used_si, unit))
+                )
+            };
+            format!("{} → {v}", m.name())
+        })
+        .collect();
+    Some(format!(
+        "{part}: not in the spec (or typical only): {} ({})",
+        items.join(", "),
+        match policy {
+            MissingPolicy::Zero => "taken as perfect; --missing conservative uses the class figure",
+            MissingPolicy::Conservative => "the class figure, docs/MODEL.md",
+        }
+    ))
+}
+
 /// The checked bounds of `p` (first present axis for per-axis figures), SI.
 fn checked_bounds(p: &Params) -> [f64; 8] {
     let i = p.axes.iter().next().map_or(0, |a| a as usize);

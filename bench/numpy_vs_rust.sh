@@ -24,6 +24,9 @@
 # 5. Reports median and best wall time, samples/s, the ratios numpy/accelsim, and the
 #    per-axis mean, std and std of first differences of both outputs' counts.
 set -euo pipefail
+# Any failing step stops the script with its line and command, never a silent exit code.
+trap 'rc=$?; echo "numpy_vs_rust.sh: FAILED (exit $rc) at line $LINENO: $BASH_COMMAND" >&2; exit $rc' ERR
+set -E
 
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 REPS=${REPS:-3}
@@ -54,16 +57,18 @@ echo "machine: $(nproc) cores, $(lscpu | sed -n 's/^Model name: *//p'), $(rustc 
 echo "date:    $(date -u +%Y-%m-%dT%H:%M:%SZ)"
 [ -z "${OPENBLAS_CORETYPE:-}" ] || echo "note: OPENBLAS_CORETYPE=$OPENBLAS_CORETYPE is set (no BLAS-heavy code here)"
 
-ARGS=(simulate ADXL335 --duration 1h --rate 1kHz --instance worst
-    --bias-instability 40ug --instability-band 1s..1000s --random-walk '3ug*rtHz'
+# The deterministic check uses BASE (no slow-noise options: simulate refuses them with
+# --no-slow-noise); the timed runs add the slow-noise terms.
+BASE=(simulate ADXL335 --duration 1h --rate 1kHz --instance worst
     --temperature ramp:25degC..85degC/3600s --stage counts --supply 3V --vref 3V --adc-bits 12)
+ARGS=("${BASE[@]}" --bias-instability 40ug --instability-band 1s..1000s --random-walk '3ug*rtHz')
 echo "accelsim: $BIN ${ARGS[*]}"
 echo "numpy:    $PY bench/numpy_model.py --samples $N [--slow exact|multirate] [-o FILE]"
 echo
 
 # --- deterministic check -----------------------------------------------------------------
 echo "== deterministic part (no white, slow or filter noise): accelsim vs numpy, sample by sample"
-"$BIN" "${ARGS[@]}" --no-noise --no-slow-noise -o "$WORK/det_rs.npy" 2>/dev/null
+"$BIN" "${BASE[@]}" --no-noise --no-slow-noise -o "$WORK/det_rs.npy"
 "$PY" bench/numpy_model.py --samples $N --no-noise -o "$WORK/det_np.npy" >/dev/null
 "$PY" - "$WORK/det_rs.npy" "$WORK/det_np.npy" <<'EOF'
 import sys, numpy as np
@@ -72,6 +77,8 @@ assert a.shape == b.shape, (a.shape, b.shape)
 mis = (a[:, 1:] != b[:, 1:]).sum(axis=0)
 print(f"shape {a.shape}; samples whose counts differ per axis: {mis.tolist()}; "
       f"max |Δt| = {abs(a[:, 0] - b[:, 0]).max():.3g} s")
+if mis.sum() != 0:
+    sys.exit("deterministic part differs between accelsim and numpy")
 EOF
 rm -f "$WORK"/det_*.npy
 echo
@@ -83,11 +90,11 @@ RES=$WORK/results.tsv
 echo "== timing, $REPS interleaved repetitions of $N samples"
 printf '%-4s %-9s %9s %10s %s\n' rep case wall_s gen_s note
 for r in $(seq 1 "$REPS"); do
-    t0=$(now); "$BIN" "${ARGS[@]}" -o "$WORK/rs.npy" 2>/dev/null; t1=$(now)
+    t0=$(now); "$BIN" "${ARGS[@]}" -o "$WORK/rs.npy" 2>"$WORK/err" || { cat "$WORK/err" >&2; false; }; t1=$(now)
     w=$(echo "$t1 - $t0" | bc -l); echo -e "rs-file\t$w\t" >>"$RES"
     printf '%-4s %-9s %9.3f %10s %s\n' "$r" rs-file "$w" - "$(stat -c %s "$WORK/rs.npy") B"
 
-    t0=$(now); "$BIN" "${ARGS[@]}" --format npy -o - >/dev/null 2>&1; t1=$(now)
+    t0=$(now); "$BIN" "${ARGS[@]}" --format npy -o - >/dev/null 2>"$WORK/err" || { cat "$WORK/err" >&2; false; }; t1=$(now)
     w=$(echo "$t1 - $t0" | bc -l); echo -e "rs-null\t$w\t" >>"$RES"
     printf '%-4s %-9s %9.3f %10s\n' "$r" rs-null "$w" -
 
@@ -112,7 +119,7 @@ echo
 # Statistics from untimed runs (same seeds, so the same samples as the timed runs).
 "$PY" bench/numpy_model.py --samples $N --slow exact >"$WORK/np_exact.json"
 "$PY" bench/numpy_model.py --samples $N --slow multirate >"$WORK/np_multi.json"
-"$BIN" "${ARGS[@]}" --format npy -o "$WORK/rs.npy" 2>/dev/null
+"$BIN" "${ARGS[@]}" --format npy -o "$WORK/rs.npy"
 "$PY" bench/numpy_model.py --stats "$WORK/rs.npy" >"$WORK/rs_stats.json"
 "$PY" - "$RES" "$N" "$WORK/rs_stats.json" "$WORK/np_exact.json" "$WORK/np_multi.json" <<'EOF'
 import json, statistics, sys

@@ -3,7 +3,7 @@
 use std::io::{self, Write};
 use std::path::PathBuf;
 
-use accelsim::io::output::{AccelUnit, Format, SampleWriter};
+use accelsim::io::output::{AccelUnit, Format, SampleWriter, WRITE_BUFFER};
 use accelsim::model::decode::Adc;
 use accelsim::model::equations::ModelForm;
 use accelsim::model::params::{derive, Convention};
@@ -150,6 +150,12 @@ pub struct Args {
     /// Output format; by default from the file extension (CSV for -).
     #[arg(long, value_parser = ["csv", "npy"])]
     format: Option<String>,
+    /// CSV only: write the value columns with exactly N decimals (0 … 15; e.g. 6 for µg
+    /// in g) instead of the default shortest round-trip form, which is lossless. Faster
+    /// and shorter files; each value is rounded to N decimals. The time column stays
+    /// exact.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(0..=15))]
+    digits: Option<u32>,
     /// Also plot the whole trace (.png or .svg; a long run as a min/max envelope; with
     /// --scenario the truth and the error, with a temperature profile the temperature).
     #[arg(long, allow_hyphen_values = true)]
@@ -365,11 +371,12 @@ fn go<S: Scenario>(
             Stage::Acceleration => (unit.suffix(), unit.from_mps2()),
             st => (st.suffix(), 1.0),
         };
-        let mut writer = if a.truth {
+        let writer = if a.truth {
             SampleWriter::with_truth(w, format, axes, suffix, scale, unit, rate, total)?
         } else {
             SampleWriter::with_unit(w, format, axes, suffix, scale, rate, total)?
         };
+        let mut writer = writer.digits(a.digits)?;
         let mut truth = vec![[0.0; 3]; CHUNK];
         loop {
             let first = sim.position();
@@ -385,13 +392,7 @@ fn go<S: Scenario>(
             if n == 0 {
                 break;
             }
-            if stage.stage() != Stage::Acceleration {
-                for s in &mut buf[..n] {
-                    for (i, v) in s.iter_mut().enumerate() {
-                        *v = stage.convert(i, *v);
-                    }
-                }
-            }
+            stage.convert_block(&mut buf[..n]);
             if let Some(rec) = recorder.as_mut() {
                 for (k, y) in buf[..n].iter().enumerate() {
                     let t = sim.time_s(first + k as u64);
@@ -416,7 +417,7 @@ fn go<S: Scenario>(
     let mut outs = Outputs::new();
     if a.output == "-" {
         let stdout = io::stdout();
-        let mut lock = io::BufWriter::with_capacity(1 << 20, stdout.lock());
+        let mut lock = io::BufWriter::with_capacity(WRITE_BUFFER, stdout.lock());
         // [outputs] A closed pipe ends quietly, another write error with status 1.
         crate::outputs::stdout_result(pump(&mut lock).and_then(|_| Ok(lock.flush()?)))?;
     } else {
@@ -460,6 +461,11 @@ fn output_format(a: &Args, spec: &accelsim::spec::Spec, total: u64) -> Result<Fo
         None if a.output == "-" => Format::Csv,
         None => Format::from_path(std::path::Path::new(&a.output)),
     };
+    if format == Format::Npy && a.digits.is_some() {
+        bail!(
+            "--digits has no effect on NPY output (float64 is exact): drop --digits or write CSV"
+        );
+    }
     if a.output == "-" && format == Format::Npy && is_terminal_stdout() {
         bail!("refusing to write binary NPY to a terminal: give -o FILE.npy or pipe the output");
     }

@@ -128,11 +128,7 @@ fn engine(c: &mut Criterion) {
             b.iter(|| {
                 let n = sim.fill(black_box(&mut buf[..]));
                 assert_eq!(n, CHUNK);
-                for s in buf.iter_mut() {
-                    for (i, v) in s.iter_mut().enumerate() {
-                        *v = stage.convert(i, *v);
-                    }
-                }
+                stage.convert_block(&mut buf);
                 black_box(&buf);
             })
         });

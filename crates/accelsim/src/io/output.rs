@@ -86,6 +86,8 @@ pub struct SampleWriter<W: Write> {
     line: Vec<u8>,
     /// Scale of the truth columns (m/s² → unit), when the file has them.
     truth: Option<f64>,
+    /// CSV value columns with this many decimals instead of shortest round-trip form.
+    digits: Option<u32>,
 }
 
 impl<W: Write> SampleWriter<W> {
@@ -182,7 +184,23 @@ impl<W: Write> SampleWriter<W> {
             rows,
             line: Vec::with_capacity(1 << 16),
             truth: truth.map(AccelUnit::from_mps2),
+            digits: None,
         })
+    }
+
+    /// Writes the CSV value columns (not the time column) with exactly `digits` decimals
+    /// (0 … [`MAX_DIGITS`]), see [`push_fixed`], rather than in shortest round-trip form:
+    /// faster to write and shorter, at the cost of exactness (each value is within
+    /// ½·10^−digits of the exact one, plus one rounding of x·10^digits). No effect on NPY.
+    pub fn digits(mut self, digits: Option<u32>) -> io::Result<Self> {
+        if digits.is_some_and(|d| d > MAX_DIGITS) {
+            return Err(io::Error::new(
+                io::ErrorKind::InvalidInput,
+                format!("digits {}: at most {MAX_DIGITS}", digits.unwrap_or(0)),
+            ));
+        }
+        self.digits = digits;
+        Ok(self)
     }
 
     /// Appends samples (m/s²); time is row index / rate.
@@ -216,52 +234,75 @@ impl<W: Write> SampleWriter<W> {
             ));
         }
         self.line.clear();
-        let mut fmt = ryu::Buffer::new();
+        match self.format {
+            Format::Npy if self.axes.len() == 3 && truth.is_none() => self.pack_npy3(samples),
+            Format::Npy => self.pack_npy(samples, truth),
+            Format::Csv => self.pack_csv(samples, truth),
+        }
+        self.row += samples.len() as u64;
+        self.out.write_all(&self.line)
+    }
+
+    /// The common NPY layout (t and three axes, no truth): each row's four little-endian
+    /// doubles written straight into their 32 bytes of the chunk buffer.
+    fn pack_npy3(&mut self, samples: &[Sample]) {
+        let (scale, rate, first) = (self.scale, self.rate_hz, self.row);
+        self.line.resize(32 * samples.len(), 0);
+        for (k, (dst, s)) in self.line.chunks_exact_mut(32).zip(samples).enumerate() {
+            let t = (first + k as u64) as f64 / rate;
+            dst[0..8].copy_from_slice(&t.to_le_bytes());
+            dst[8..16].copy_from_slice(&(s[0] * scale).to_le_bytes());
+            dst[16..24].copy_from_slice(&(s[1] * scale).to_le_bytes());
+            dst[24..32].copy_from_slice(&(s[2] * scale).to_le_bytes());
+        }
+    }
+
+    /// Any other NPY layout (fewer axes, truth columns).
+    fn pack_npy(&mut self, samples: &[Sample], truth: Option<&[Sample]>) {
         let truth_scale = self.truth.unwrap_or(1.0);
         for (k, s) in samples.iter().enumerate() {
-            let t = self.row as f64 / self.rate_hz;
-            self.row += 1;
-            match self.format {
-                Format::Npy if self.axes.len() == 3 && truth.is_none() => {
-                    let row = [t, s[0] * self.scale, s[1] * self.scale, s[2] * self.scale];
-                    let mut bytes = [0u8; 32];
-                    for (dst, v) in bytes.chunks_exact_mut(8).zip(row) {
-                        dst.copy_from_slice(&v.to_le_bytes());
-                    }
-                    self.line.extend_from_slice(&bytes);
-                }
-                Format::Npy => {
-                    self.line.extend_from_slice(&t.to_le_bytes());
-                    for &i in &self.axes {
-                        self.line
-                            .extend_from_slice(&(s[i] * self.scale).to_le_bytes());
-                    }
-                    if let Some(tr) = truth {
-                        for &i in &self.axes {
-                            self.line
-                                .extend_from_slice(&(tr[k][i] * truth_scale).to_le_bytes());
-                        }
-                    }
-                }
-                Format::Csv => {
-                    self.line.extend_from_slice(fmt.format(t).as_bytes());
-                    for &i in &self.axes {
-                        self.line.push(b',');
-                        self.line
-                            .extend_from_slice(fmt.format(s[i] * self.scale).as_bytes());
-                    }
-                    if let Some(tr) = truth {
-                        for &i in &self.axes {
-                            self.line.push(b',');
-                            self.line
-                                .extend_from_slice(fmt.format(tr[k][i] * truth_scale).as_bytes());
-                        }
-                    }
-                    self.line.push(b'\n');
+            let t = (self.row + k as u64) as f64 / self.rate_hz;
+            self.line.extend_from_slice(&t.to_le_bytes());
+            for &i in &self.axes {
+                self.line
+                    .extend_from_slice(&(s[i] * self.scale).to_le_bytes());
+            }
+            if let Some(tr) = truth {
+                for &i in &self.axes {
+                    self.line
+                        .extend_from_slice(&(tr[k][i] * truth_scale).to_le_bytes());
                 }
             }
         }
-        self.out.write_all(&self.line)
+    }
+
+    /// CSV rows: time in shortest round-trip form, the other columns likewise or, with
+    /// [`SampleWriter::digits`], with a fixed number of decimals ([`push_fixed`]).
+    fn pack_csv(&mut self, samples: &[Sample], truth: Option<&[Sample]>) {
+        let mut fmt = ryu::Buffer::new();
+        let truth_scale = self.truth.unwrap_or(1.0);
+        let digits = self.digits;
+        let pow10 = digits.map_or(1.0, |d| 10f64.powi(d as i32));
+        let line = &mut self.line;
+        let mut value = |line: &mut Vec<u8>, x: f64| match digits {
+            Some(d) => push_fixed(line, x, d, pow10, &mut fmt),
+            None => line.extend_from_slice(fmt.format(x).as_bytes()),
+        };
+        for (k, s) in samples.iter().enumerate() {
+            let t = (self.row + k as u64) as f64 / self.rate_hz;
+            line.extend_from_slice(ryu::Buffer::new().format(t).as_bytes());
+            for &i in &self.axes {
+                line.push(b',');
+                value(line, s[i] * self.scale);
+            }
+            if let Some(tr) = truth {
+                for &i in &self.axes {
+                    line.push(b',');
+                    value(line, tr[k][i] * truth_scale);
+                }
+            }
+            line.push(b'\n');
+        }
     }
 
     /// Checks every announced row was written, flushes, and returns the writer.
@@ -277,6 +318,50 @@ impl<W: Write> SampleWriter<W> {
     }
 }
 
+/// Most decimals [`SampleWriter::digits`] accepts: 10^15 · |x| stays below 2⁵³ (exact
+/// integers) for |x| < 9.
+pub const MAX_DIGITS: u32 = 15;
+
+/// Appends `x` with exactly `digits` decimals (0 … 15), e.g. `-0.001234` for
+/// `x = -0.00123449`, `digits = 6`: the integer r = round(x·10^digits) (half away from
+/// zero, of the double product), printed with a decimal point `digits` places from the
+/// right. Values whose product is ≥ 2⁵³ in magnitude, and non-finite values, are written
+/// in shortest round-trip form instead (as without `digits`).
+pub fn push_fixed(line: &mut Vec<u8>, x: f64, digits: u32, pow10: f64, ryu: &mut ryu::Buffer) {
+    let p = x * pow10;
+    if !(p.abs() < 9_007_199_254_740_992.0) {
+        line.extend_from_slice(ryu.format(x).as_bytes());
+        return;
+    }
+    let r = p.round() as i64;
+    if x < 0.0 {
+        line.push(b'-');
+    }
+    let mut u = r.unsigned_abs();
+    // Digits from the right into a small buffer: `digits` fraction digits, the point,
+    // then at least one integer digit.
+    let mut buf = [0u8; 40];
+    let mut at = buf.len();
+    for _ in 0..digits {
+        at -= 1;
+        buf[at] = b'0' + (u % 10) as u8;
+        u /= 10;
+    }
+    if digits > 0 {
+        at -= 1;
+        buf[at] = b'.';
+    }
+    loop {
+        at -= 1;
+        buf[at] = b'0' + (u % 10) as u8;
+        u /= 10;
+        if u == 0 {
+            break;
+        }
+    }
+    line.extend_from_slice(&buf[at..]);
+}
+
 /// NPY v1.0 header for a C-order float64 array of shape (rows, cols), padded so the data
 /// start on a 64-byte boundary.
 pub fn write_npy_header<W: Write>(out: &mut W, rows: u64, cols: usize) -> io::Result<()> {
@@ -290,6 +375,11 @@ pub fn write_npy_header<W: Write>(out: &mut W, rows: u64, cols: usize) -> io::Re
     out.write_all(&vec![b' '; pad])?;
     out.write_all(b"\n")
 }
+
+/// Buffer of an [`AtomicFile`], bytes. Small writes are gathered into it; a write of at
+/// least this size (a chunk of [`SampleWriter`] rows: 8192 NPY rows are 256 KiB) goes
+/// straight to the file, so the rows are not copied a second time.
+pub const WRITE_BUFFER: usize = 1 << 16;
 
 /// How [`AtomicFile::create`] will write a path, decided from what is there now.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -424,7 +514,7 @@ impl AtomicFile {
             let f = std::fs::OpenOptions::new().append(true).open(target)?;
             return Ok(AtomicFile {
                 target: target.to_path_buf(),
-                sink: Sink::Direct(BufWriter::with_capacity(1 << 20, f)),
+                sink: Sink::Direct(BufWriter::with_capacity(WRITE_BUFFER, f)),
             });
         }
         let keep = match kind {
@@ -460,7 +550,7 @@ impl AtomicFile {
         Ok(AtomicFile {
             target: target.to_path_buf(),
             sink: Sink::Staged {
-                file: Some(BufWriter::with_capacity(1 << 20, file)),
+                file: Some(BufWriter::with_capacity(WRITE_BUFFER, file)),
                 temp,
                 keep,
             },
@@ -556,6 +646,76 @@ impl Drop for AtomicFile {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn fixed(x: f64, d: u32) -> String {
+        let mut v = Vec::new();
+        push_fixed(&mut v, x, d, 10f64.powi(d as i32), &mut ryu::Buffer::new());
+        String::from_utf8(v).unwrap()
+    }
+
+    #[test]
+    fn fixed_decimals_match_printf_and_parse_back_within_half_a_unit() {
+        assert_eq!(fixed(1.002314564756967, 6), "1.002315");
+        assert_eq!(fixed(-0.00042322603663797755, 6), "-0.000423");
+        assert_eq!(fixed(-1e-9, 3), "-0.000");
+        assert_eq!(fixed(2047.0, 0), "2047");
+        assert_eq!(fixed(-3.5, 0), "-4");
+        assert_eq!(fixed(0.0, 2), "0.00");
+        assert_eq!(fixed(f64::INFINITY, 4), "inf");
+        assert_eq!(fixed(1e300, 4), "1e300");
+        // Against Rust's own correctly rounded `{:.N}` over many values: the digits
+        // may differ only where x·10^N lands within rounding of a tie.
+        for k in 0..20_000 {
+            let x = (k as f64 - 10_000.0) * 0.000_123_456_789_1;
+            for d in [0, 3, 6, 9] {
+                let got = fixed(x, d);
+                let back: f64 = got.parse().unwrap();
+                let unit = 10f64.powi(-(d as i32));
+                // Half a unit of the last decimal, plus the rounding of x·10^d (and of
+                // the parse back): a few ε·|x|.
+                let bound = 0.5 * unit * (1.0 + 1e-12) + 4.0 * f64::EPSILON * x.abs();
+                assert!((back - x).abs() <= bound, "{x} {d} {got}");
+                let want = format!("{x:.*}", d as usize);
+                if got != want {
+                    let frac = (x.abs() * 10f64.powi(d as i32)).fract();
+                    assert!((frac - 0.5).abs() < 1e-6, "{x} {d}: {got} vs {want}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn csv_digits_rows_and_range() {
+        let mut out = Vec::new();
+        let mut w = SampleWriter::new(
+            &mut out,
+            Format::Csv,
+            AxisSet([true; 3]),
+            AccelUnit::Mps2,
+            10.0,
+            2,
+        )
+        .unwrap()
+        .digits(Some(3))
+        .unwrap();
+        w.write(&[[1.0, -2.00049, 0.1235], [0.0, 0.0, 9.81]])
+            .unwrap();
+        w.finish().unwrap();
+        assert_eq!(
+            String::from_utf8(out).unwrap(),
+            "t_s,ax_mps2,ay_mps2,az_mps2\n0.0,1.000,-2.000,0.124\n0.1,0.000,0.000,9.810\n"
+        );
+        let w = SampleWriter::new(
+            Vec::new(),
+            Format::Csv,
+            AxisSet([true; 3]),
+            AccelUnit::G,
+            10.0,
+            1,
+        )
+        .unwrap();
+        assert!(w.digits(Some(MAX_DIGITS + 1)).is_err());
+    }
 
     #[test]
     fn npy_header_is_aligned_and_well_formed() {

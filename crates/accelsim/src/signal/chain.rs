@@ -384,6 +384,45 @@ impl OutputStage {
         }
     }
 
+    /// Converts every sample of `samples` in place, the same values as [`OutputStage::convert`]
+    /// per value (bit for bit), with the stage's `match` taken once per call rather than
+    /// once per value, and axis by axis so each loop is a straight run of arithmetic.
+    pub fn convert_block(&self, samples: &mut [[f64; 3]]) {
+        match self.stage {
+            Stage::Acceleration => {}
+            Stage::Volts { .. } => {
+                let (lo, hi) = self.swing.unwrap_or((f64::NEG_INFINITY, f64::INFINITY));
+                let clip = self.swing.is_some();
+                for s in samples.iter_mut() {
+                    for (i, v) in s.iter_mut().enumerate() {
+                        let u = self.zero_v[i] + self.sens_v[i] * *v;
+                        *v = if clip { clamp_fast(u, lo, hi) } else { u };
+                    }
+                }
+            }
+            Stage::Counts { .. } => {
+                let (lo, hi) = self.swing.unwrap_or((f64::NEG_INFINITY, f64::INFINITY));
+                let clip = self.swing.is_some();
+                let (cpv, max) = (self.counts_per_volt, self.max_count);
+                for s in samples.iter_mut() {
+                    for (i, v) in s.iter_mut().enumerate() {
+                        let u = self.zero_v[i] + self.sens_v[i] * *v;
+                        let u = if clip { clamp_fast(u, lo, hi) } else { u };
+                        *v = clamp_fast(round_half_away(u * cpv), 0.0, max);
+                    }
+                }
+            }
+            Stage::Codes => {
+                let (lo, hi) = self.code_range;
+                for s in samples.iter_mut() {
+                    for (i, v) in s.iter_mut().enumerate() {
+                        *v = clamp_fast((*v * self.lsb_per_mps2[i]).round(), lo, hi);
+                    }
+                }
+            }
+        }
+    }
+
     #[inline]
     fn volts(&self, axis: usize, a: f64) -> f64 {
         let v = self.zero_v[axis] + self.sens_v[axis] * a;
@@ -391,6 +430,20 @@ impl OutputStage {
             Some((lo, hi)) => v.clamp(lo, hi),
             None => v,
         }
+    }
+}
+
+/// `x` clamped to `lo … hi` (lo ≤ hi) by two compares, which compile to one `maxsd` and
+/// one `minsd` (no branch). The same value as `x.clamp(lo, hi)` and as
+/// `x.max(lo).min(hi)` for every non-NaN `x`; a NaN stays NaN (where `f64::max` would
+/// return `lo`), which cannot arise from finite inputs.
+#[inline(always)]
+pub fn clamp_fast(x: f64, lo: f64, hi: f64) -> f64 {
+    let x = if x < lo { lo } else { x };
+    if x > hi {
+        hi
+    } else {
+        x
     }
 }
 
@@ -531,6 +584,91 @@ mod tests {
             assert_eq!(round_half_away(x).to_bits(), x.round().to_bits(), "{x}");
         }
         assert!(round_half_away(f64::NAN).is_nan());
+    }
+
+    #[test]
+    fn convert_block_is_convert_bit_for_bit() {
+        use crate::model::params::{derive, Convention};
+        let p = derive(
+            &crate::spec::catalog::get("adxl335").unwrap().unwrap(),
+            Convention::Datasheet,
+        );
+        // Past both ends of the swing and the ADC range, zero of both signs, fractions.
+        let xs: Vec<f64> = (0..4001)
+            .map(|k| (k as f64 - 2000.0) * 0.0237)
+            .chain([-0.0, 0.0, 1e300, -1e300])
+            .collect();
+        let stages = [
+            Stage::Acceleration,
+            Stage::Volts { supply_v: 3.0 },
+            Stage::Counts {
+                supply_v: 3.0,
+                adc: Adc {
+                    bits: 12,
+                    vref_v: 3.0,
+                },
+            },
+            Stage::Counts {
+                supply_v: 3.6,
+                adc: Adc {
+                    bits: 10,
+                    vref_v: 2.0,
+                },
+            },
+        ];
+        for st in stages {
+            let stage = OutputStage::new(&p, st).unwrap();
+            let mut block: Vec<[f64; 3]> = xs.iter().map(|&x| [x, -x, 0.5 * x]).collect();
+            let want: Vec<[f64; 3]> = block
+                .iter()
+                .map(|s| [0, 1, 2].map(|i| stage.convert(i, s[i])))
+                .collect();
+            stage.convert_block(&mut block);
+            for (a, b) in block.iter().zip(&want) {
+                assert_eq!(a.map(f64::to_bits), b.map(f64::to_bits), "{st:?}");
+            }
+        }
+        // Register codes of a digital part, past both ends of the register.
+        let d = derive(
+            &crate::spec::catalog::get("adxl345").unwrap().unwrap(),
+            Convention::Datasheet,
+        );
+        let stage = OutputStage::new(&d, Stage::Codes).unwrap();
+        let mut block: Vec<[f64; 3]> = xs.iter().map(|&x| [40.0 * x, -x, 0.5 * x]).collect();
+        let want: Vec<[f64; 3]> = block
+            .iter()
+            .map(|s| [0, 1, 2].map(|i| stage.convert(i, s[i])))
+            .collect();
+        stage.convert_block(&mut block);
+        for (a, b) in block.iter().zip(&want) {
+            assert_eq!(a.map(f64::to_bits), b.map(f64::to_bits), "codes");
+        }
+    }
+
+    #[test]
+    fn clamp_fast_is_max_min() {
+        let xs = [
+            -5.0,
+            -1.0,
+            -0.0,
+            0.0,
+            0.5,
+            1.0,
+            7.0,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        ];
+        for (lo, hi) in [
+            (-1.0, 1.0),
+            (0.0, 4095.0),
+            (f64::NEG_INFINITY, f64::INFINITY),
+        ] {
+            for x in xs {
+                let y = clamp_fast(x, lo, hi);
+                assert_eq!(y.to_bits(), x.clamp(lo, hi).to_bits(), "{x} {lo} {hi}");
+                assert_eq!(y, x.max(lo).min(hi), "{x} {lo} {hi}");
+            }
+        }
     }
 
     #[test]

@@ -20,7 +20,7 @@ use rand_distr::{Distribution, StandardNormal};
 
 use crate::model::equations::{eq3, evaluate, ModelForm, Prepared};
 use crate::model::part::Part;
-use crate::signal::chain::{Filter, Temperature};
+use crate::signal::chain::{clamp_fast, Filter, Temperature};
 use crate::signal::lowpass::LowPass;
 use crate::signal::noise::{turn_on_bias, SlowAxis, SlowNoise};
 use crate::stream::{stream, Process, StreamRng};
@@ -301,125 +301,25 @@ impl<S: Scenario> Simulator<S> {
     }
 
     /// The full chain, a block of [`BLOCK`] samples at a time, structure-of-arrays: the
-    /// random draws, slow noise, temperature and true specific force of the block first,
-    /// then the model output per axis in a tight scalar loop over the block, then the
-    /// filter recursion (the three axes' chains side by side, so their latencies overlap),
-    /// saturation and mask. Every per-sample value depends only on the sample's index and
+    /// random draws, slow noise, temperature and true specific force of the block first
+    /// ([`FullChain::block_inputs`]), then the model output per axis in a tight scalar loop
+    /// over the block ([`FullChain::block_model`]), then the filter recursion, saturation
+    /// and mask ([`FullChain::block_output`]: the three axes' chains side by side, so their
+    /// latencies overlap). Every per-sample value depends only on the sample's index and
     /// the streams' positions, so the output does not depend on the block or chunk size.
-    // Indexed loops on purpose: several parallel per-axis arrays, indexed by sample.
-    #[allow(clippy::needless_range_loop)]
     fn fill_full(&mut self, out: &mut [Sample]) -> usize {
         let n = (self.remaining().min(out.len() as u64)) as usize;
-        let c = self.part.coefficients;
-        let form = self.config.model;
-        let mut prepared = Prepared::new(&c);
         let st = self.full.as_mut().expect("full chain");
-        prepared.b += st.turn_on;
-        let t0 = self.part.reference_temperature_c;
-        // ΔT of the whole run when it never changes (0 with temperature effects off).
-        let fixed_dt = if st.chain.temperature {
-            st.temperature.constant_value().map(|t| t - t0)
-        } else {
-            Some(0.0)
-        };
-        let mut eps = [[0.0f64; BLOCK]; 3];
-        // Slow noise on input; the model output x on output (same axis, same sample).
-        let mut sx = [[0.0f64; BLOCK]; 3];
-        let mut force = [[0.0f64; BLOCK]; 3];
-        let mut temp = [0.0f64; BLOCK];
-        let mut start = self.next;
-        let dt = 1.0 / self.config.rate_hz;
-        // Per-axis filter coefficients; unfiltered axes have a = 0, 1 − a = 1, q = 0, for
-        // which the update gives z = x exactly (branch-free inner loop).
-        let pick = |g: &dyn Fn(&Filter) -> f64, none: f64| {
-            [0, 1, 2].map(|i| st.filters[i].as_ref().map_or(none, g))
-        };
-        let fa = pick(&|f| f.a, 0.0);
-        let fb = pick(&|f| 1.0 - f.a, 1.0);
-        let fq = pick(&|f| f.q, 0.0);
-        let sigma_z = pick(&|f| f.sigma(), 0.0);
-        // White noise enters the model (no filter) or the filter (exact OU); `white` is σ
-        // on unfiltered axes and 0 on filtered ones.
-        let white = [0, 1, 2].map(|i| {
-            if st.filters[i].is_some() || st.lowpass[i].is_some() {
-                0.0
-            } else {
-                self.sigma[i]
-            }
-        });
+        let k = BlockConstants::new(st, &self.part, &self.config, &self.sigma, &self.mask);
+        let mut bufs = BlockBuffers::default();
         let mut z = [0, 1, 2].map(|i| st.filters[i].as_ref().map_or(0.0, |f| f.z));
-        let (lo, hi) = if st.chain.saturation {
-            ((-st.range).into(), st.range.into())
-        } else {
-            ([f64::NEG_INFINITY; 3], [f64::INFINITY; 3])
-        };
-        let mask: [f64; 3] = self.mask.into();
+        let mut start = self.next;
         for block in out[..n].chunks_mut(BLOCK) {
             let m = block.len();
-            st.draw_block(&mut self.rngs, &mut eps, m);
-            for (axis, buf) in st.slow.iter_mut().zip(sx.iter_mut()) {
-                axis.fill(&mut buf[..m]);
-            }
-            match fixed_dt {
-                Some(d) => temp[..m].fill(d),
-                None => st.temperature.fill_delta(start, dt, t0, &mut temp[..m]),
-            }
-            for k in 0..m {
-                let t = (start + k as u64) as f64 * dt;
-                let f = self.scenario.specific_force_mps2(t);
-                force[0][k] = f[0];
-                force[1][k] = f[1];
-                force[2][k] = f[2];
-            }
-            match form {
-                ModelForm::General => {
-                    for i in 0..3 {
-                        general_axis(
-                            i,
-                            &prepared,
-                            &force,
-                            &eps[i][..m],
-                            &temp[..m],
-                            fixed_dt == Some(0.0),
-                            [white[i], st.bias_tempco[i], st.scale_tempco[i]],
-                            &mut sx[i][..m],
-                        );
-                    }
-                }
-                _ => {
-                    for k in 0..m {
-                        let d_t = temp[k];
-                        let f = Vector3::new(force[0][k], force[1][k], force[2][k]);
-                        let offset = Vector3::from_fn(|i, _| {
-                            sx[i][k] + st.bias_tempco[i] * d_t + white[i] * eps[i][k]
-                        });
-                        let mut cc = c;
-                        cc.b += st.turn_on;
-                        cc.dk_over_k += st.scale_tempco * d_t;
-                        let x = evaluate(form, &f, &offset, &cc);
-                        for i in 0..3 {
-                            sx[i][k] = x[i];
-                        }
-                    }
-                }
-            }
-            st.apply_lowpass(&mut sx, m);
-            let mut k0 = 0;
-            if !st.started && m > 0 {
-                // First sample: the filter starts stationary, z₀ = x₀ + σ_z·ε₀.
-                for i in 0..3 {
-                    z[i] = sx[i][0] + sigma_z[i] * eps[i][0];
-                }
-                block[0] = [0, 1, 2].map(|i| z[i].max(lo[i]).min(hi[i]) * mask[i]);
-                st.started = true;
-                k0 = 1;
-            }
-            for (k, slot) in block.iter_mut().enumerate().skip(k0) {
-                for i in 0..3 {
-                    z[i] = fa[i] * z[i] + fb[i] * sx[i][k] + fq[i] * eps[i][k];
-                }
-                *slot = [0, 1, 2].map(|i| z[i].max(lo[i]).min(hi[i]) * mask[i]);
-            }
+            st.block_inputs(&mut self.rngs, &self.scenario, &k, &mut bufs, start, m);
+            st.block_model(&k, &mut bufs, m);
+            st.apply_lowpass(&mut bufs.sx, m);
+            st.block_output(&k, &bufs, &mut z, block);
             start += m as u64;
         }
         for (i, f) in st.filters.iter_mut().enumerate() {
@@ -429,6 +329,108 @@ impl<S: Scenario> Simulator<S> {
         }
         self.next += n as u64;
         n
+    }
+}
+
+/// What [`Simulator::fill_full`] computes once per call: the model with the turn-on bias
+/// folded in, the temperature, filter, saturation and mask constants per axis.
+struct BlockConstants {
+    c: crate::model::equations::Coefficients,
+    form: ModelForm,
+    prepared: Prepared,
+    /// Reference temperature T₀, °C.
+    t0: f64,
+    /// ΔT of the whole run when it never changes (0 with temperature effects off).
+    fixed_dt: Option<f64>,
+    /// Sample interval, s.
+    dt: f64,
+    /// Per-axis filter coefficients a, 1 − a, q; unfiltered axes have a = 0, 1 − a = 1,
+    /// q = 0, for which the update gives z = x exactly (branch-free inner loop).
+    fa: [f64; 3],
+    fb: [f64; 3],
+    fq: [f64; 3],
+    /// Stationary filter noise σ_z (0 unfiltered), for the first sample.
+    sigma_z: [f64; 3],
+    /// White noise enters the model (no filter) or the filter (exact OU): σ on unfiltered
+    /// axes and 0 on filtered ones.
+    white: [f64; 3],
+    /// Saturation bounds (±∞ with saturation off).
+    lo: [f64; 3],
+    hi: [f64; 3],
+    mask: [f64; 3],
+}
+
+impl BlockConstants {
+    fn new(
+        st: &FullChain,
+        part: &Part,
+        config: &SimConfig,
+        sigma: &Vector3<f64>,
+        mask: &Vector3<f64>,
+    ) -> BlockConstants {
+        let c = part.coefficients;
+        let mut prepared = Prepared::new(&c);
+        prepared.b += st.turn_on;
+        let t0 = part.reference_temperature_c;
+        let fixed_dt = if st.chain.temperature {
+            st.temperature.constant_value().map(|t| t - t0)
+        } else {
+            Some(0.0)
+        };
+        let pick = |g: &dyn Fn(&Filter) -> f64, none: f64| {
+            [0, 1, 2].map(|i| st.filters[i].as_ref().map_or(none, g))
+        };
+        let white = [0, 1, 2].map(|i| {
+            if st.filters[i].is_some() || st.lowpass[i].is_some() {
+                0.0
+            } else {
+                sigma[i]
+            }
+        });
+        let (lo, hi) = if st.chain.saturation {
+            ((-st.range).into(), st.range.into())
+        } else {
+            ([f64::NEG_INFINITY; 3], [f64::INFINITY; 3])
+        };
+        BlockConstants {
+            c,
+            form: config.model,
+            prepared,
+            t0,
+            fixed_dt,
+            dt: 1.0 / config.rate_hz,
+            fa: pick(&|f| f.a, 0.0),
+            fb: pick(&|f| 1.0 - f.a, 1.0),
+            fq: pick(&|f| f.q, 0.0),
+            sigma_z: pick(&|f| f.sigma(), 0.0),
+            white,
+            lo,
+            hi,
+            mask: (*mask).into(),
+        }
+    }
+}
+
+/// Per-block work arrays of [`Simulator::fill_full`], one row per axis.
+struct BlockBuffers {
+    /// Standard normal draws.
+    eps: [[f64; BLOCK]; 3],
+    /// Slow noise on input; the model output x on output (same axis, same sample).
+    sx: [[f64; BLOCK]; 3],
+    /// True specific force, m/s².
+    force: [[f64; BLOCK]; 3],
+    /// ΔT = T − T₀, K.
+    temp: [f64; BLOCK],
+}
+
+impl Default for BlockBuffers {
+    fn default() -> Self {
+        BlockBuffers {
+            eps: [[0.0; BLOCK]; 3],
+            sx: [[0.0; BLOCK]; 3],
+            force: [[0.0; BLOCK]; 3],
+            temp: [0.0; BLOCK],
+        }
     }
 }
 
@@ -505,6 +507,101 @@ fn eval_block<S: Scenario>(
 }
 
 impl FullChain {
+    /// Step 1 of a block: the standard normal draws, the slow noise (into `sx`), ΔT and the
+    /// true specific force of samples `start … start + m − 1`.
+    fn block_inputs<S: Scenario>(
+        &mut self,
+        rngs: &mut [StreamRng; 3],
+        scenario: &S,
+        k: &BlockConstants,
+        b: &mut BlockBuffers,
+        start: u64,
+        m: usize,
+    ) {
+        self.draw_block(rngs, &mut b.eps, m);
+        for (axis, buf) in self.slow.iter_mut().zip(b.sx.iter_mut()) {
+            axis.fill(&mut buf[..m]);
+        }
+        match k.fixed_dt {
+            Some(d) => b.temp[..m].fill(d),
+            None => self
+                .temperature
+                .fill_delta(start, k.dt, k.t0, &mut b.temp[..m]),
+        }
+        let [f0, f1, f2] = &mut b.force;
+        for (j, ((x, y), z)) in f0[..m]
+            .iter_mut()
+            .zip(&mut f1[..m])
+            .zip(&mut f2[..m])
+            .enumerate()
+        {
+            let t = (start + j as u64) as f64 * k.dt;
+            let f = scenario.specific_force_mps2(t);
+            (*x, *y, *z) = (f[0], f[1], f[2]);
+        }
+    }
+
+    /// Step 2 of a block: the sensor equation per axis, `sx` (slow noise) → model output.
+    fn block_model(&self, k: &BlockConstants, b: &mut BlockBuffers, m: usize) {
+        if k.form == ModelForm::General {
+            for i in 0..3 {
+                general_axis(
+                    i,
+                    &k.prepared,
+                    &b.force,
+                    &b.eps[i][..m],
+                    &b.temp[..m],
+                    k.fixed_dt == Some(0.0),
+                    [k.white[i], self.bias_tempco[i], self.scale_tempco[i]],
+                    &mut b.sx[i][..m],
+                );
+            }
+            return;
+        }
+        for j in 0..m {
+            let d_t = b.temp[j];
+            let f = Vector3::new(b.force[0][j], b.force[1][j], b.force[2][j]);
+            let offset = Vector3::from_fn(|i, _| {
+                b.sx[i][j] + self.bias_tempco[i] * d_t + k.white[i] * b.eps[i][j]
+            });
+            let mut cc = k.c;
+            cc.b += self.turn_on;
+            cc.dk_over_k += self.scale_tempco * d_t;
+            let x = evaluate(k.form, &f, &offset, &cc);
+            for i in 0..3 {
+                b.sx[i][j] = x[i];
+            }
+        }
+    }
+
+    /// Step 3 of a block: the one-pole filter recursion z ← a·z + (1 − a)·x + q·ε (z = x on
+    /// unfiltered axes), saturation by [`clamp_fast`] and the axis mask, into `block`.
+    fn block_output(
+        &mut self,
+        k: &BlockConstants,
+        b: &BlockBuffers,
+        z: &mut [f64; 3],
+        block: &mut [Sample],
+    ) {
+        let (fa, fb, fq, lo, hi, mask) = (k.fa, k.fb, k.fq, k.lo, k.hi, k.mask);
+        let mut k0 = 0;
+        if !self.started && !block.is_empty() {
+            // First sample: the filter starts stationary, z₀ = x₀ + σ_z·ε₀.
+            for i in 0..3 {
+                z[i] = b.sx[i][0] + k.sigma_z[i] * b.eps[i][0];
+            }
+            block[0] = [0, 1, 2].map(|i| clamp_fast(z[i], lo[i], hi[i]) * mask[i]);
+            self.started = true;
+            k0 = 1;
+        }
+        for (j, slot) in block.iter_mut().enumerate().skip(k0) {
+            for i in 0..3 {
+                z[i] = fa[i] * z[i] + fb[i] * b.sx[i][j] + fq[i] * b.eps[i][j];
+            }
+            *slot = [0, 1, 2].map(|i| clamp_fast(z[i], lo[i], hi[i]) * mask[i]);
+        }
+    }
+
     /// One block's standard normal draws, `m` per axis into `eps`; a lowpass axis takes
     /// all its draws (its order per sample) for the filter into `lowpass_eps` and leaves
     /// zeros in `eps`.

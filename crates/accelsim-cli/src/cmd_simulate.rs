@@ -276,17 +276,7 @@ pub fn run(a: Args) -> Result<()> {
     }
     apply_overrides(&a, &mut params)?;
     let part = Part::new(&params, which);
-    let chain = if a.ideal {
-        Chain::default()
-    } else {
-        Chain {
-            slow_noise: !a.no_slow_noise,
-            turn_on_bias: !a.no_turn_on_bias,
-            filter: !a.no_filter,
-            temperature: !a.no_temperature,
-            saturation: !a.no_saturation,
-        }
-    };
+    let chain = chain_of(&a);
     let config = SimConfig {
         rate_hz: rate,
         duration_s: duration,
@@ -326,6 +316,35 @@ pub fn run(a: Args) -> Result<()> {
     }
 }
 
+/// The chain switches of --ideal and the --no-… options.
+fn chain_of(a: &Args) -> Chain {
+    if a.ideal {
+        Chain::default()
+    } else {
+        Chain {
+            slow_noise: !a.no_slow_noise,
+            turn_on_bias: !a.no_turn_on_bias,
+            filter: !a.no_filter,
+            temperature: !a.no_temperature,
+            saturation: !a.no_saturation,
+        }
+    }
+}
+
+/// A progress bar for long runs to a file (hidden otherwise).
+fn progress_bar(total: u64, output: &str) -> ProgressBar {
+    if total > 2_000_000 && output != "-" {
+        let pb = ProgressBar::new(total);
+        pb.set_style(
+            ProgressStyle::with_template("{bar:40} {percent:>3}% {pos}/{len} samples, eta {eta}")
+                .expect("template"),
+        );
+        pb
+    } else {
+        ProgressBar::hidden()
+    }
+}
+
 /// Runs the simulation of any scenario and writes its output and plot.
 fn go<S: Scenario>(
     a: &Args,
@@ -351,16 +370,7 @@ fn go<S: Scenario>(
     };
     let total = sim.len();
     let format = output_format(a, spec, total)?;
-    let progress = if total > 2_000_000 && a.output != "-" {
-        let pb = ProgressBar::new(total);
-        pb.set_style(
-            ProgressStyle::with_template("{bar:40} {percent:>3}% {pos}/{len} samples, eta {eta}")
-                .expect("template"),
-        );
-        pb
-    } else {
-        ProgressBar::hidden()
-    };
+    let progress = progress_bar(total, &a.output);
     let (plot_scale, y_unit) = plot_unit(stage.stage(), unit);
     let show_truth = stage.stage() == Stage::Acceleration && a.scenario.is_some();
     let mut recorder = a.plot.as_ref().map(|_| TraceRecorder::new(total, rate));

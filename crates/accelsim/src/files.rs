@@ -22,6 +22,10 @@ pub const TEMPERATURE_LIMIT: u64 = 256 << 20;
 /// Largest recording (CSV or NPY), bytes: about 16 M rows of four CSV columns, or 33 M
 /// rows of four float64 NPY columns.
 pub const RECORDING_LIMIT: u64 = 1 << 30;
+/// Largest NPY recording, bytes. An NPY file is read as a stream and only the columns
+/// analysed are kept, each at most [`RECORDING_LIMIT`] bytes (≈ 134 M samples), so the
+/// file itself may be larger: 16 GiB holds 134 M rows of 16 float64 columns.
+pub const NPY_RECORDING_LIMIT: u64 = 16 << 30;
 
 /// "1 GiB", "16 MiB".
 fn size(bytes: u64) -> String {

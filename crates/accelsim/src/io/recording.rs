@@ -367,7 +367,7 @@ pub fn read(path: &Path, opts: &ReadOptions) -> Result<Recording, RecordingError
         got == 6 && &magic == b"\x93NUMPY"
     };
     let table = if is_npy {
-        read_npy(path, &name)?
+        read_npy(path, &name, opts)?
     } else {
         read_csv(path, &name, opts)?
     };
@@ -384,8 +384,31 @@ struct Table {
     /// Per column index used: values; and the location label of each row.
     values: Vec<Option<Vec<f64>>>,
     /// Line (CSV) or row (NPY) of each sample.
-    lines: Vec<u64>,
+    lines: Lines,
     row_word: &'static str,
+}
+
+/// Where each sample is in the file.
+enum Lines {
+    /// NPY: sample k is row k.
+    Rows(usize),
+    /// CSV: the line of each sample.
+    Listed(Vec<u64>),
+}
+
+impl Lines {
+    fn len(&self) -> usize {
+        match self {
+            Lines::Rows(n) => *n,
+            Lines::Listed(v) => v.len(),
+        }
+    }
+    fn get(&self, k: usize) -> u64 {
+        match self {
+            Lines::Rows(_) => k as u64,
+            Lines::Listed(v) => v[k],
+        }
+    }
 }
 
 /// `s` cut to at most 60 characters, control characters replaced (binary garbage must not
@@ -484,7 +507,7 @@ pub fn read_bytes(
     opts: &ReadOptions,
 ) -> Result<Recording, RecordingError> {
     let table = if bytes.starts_with(b"\x93NUMPY") {
-        parse_npy(bytes, name)?
+        parse_npy(bytes, name, opts)?
     } else {
         parse_csv(csv_builder().from_reader(bytes), name, opts)?
     };
@@ -601,7 +624,7 @@ fn parse_csv<R: Read>(
         columns,
         metadata,
         values,
-        lines,
+        lines: Lines::Listed(lines),
         row_word: "line",
     })
 }
@@ -624,34 +647,96 @@ fn csv_err(path: &str, e: csv::Error) -> RecordingError {
     }
 }
 
-fn read_npy(path: &Path, name: &str) -> Result<Table, RecordingError> {
-    let bytes =
-        crate::files::read_capped(path, crate::files::RECORDING_LIMIT).map_err(|source| {
-            RecordingError::Io {
-                path: name.to_string(),
-                source,
+/// Reads an NPY file as a stream, keeping only the columns `opts` selects (and the time
+/// column): memory is rows × (columns read) × 8 bytes, not the whole file. The file may
+/// be up to [`crate::files::NPY_RECORDING_LIMIT`]; the columns kept, at most
+/// [`crate::files::RECORDING_LIMIT`] bytes of values each.
+fn read_npy(path: &Path, name: &str, opts: &ReadOptions) -> Result<Table, RecordingError> {
+    let io_err = |source| RecordingError::Io {
+        path: name.to_string(),
+        source,
+    };
+    let mut f =
+        crate::files::open_capped(path, crate::files::NPY_RECORDING_LIMIT).map_err(io_err)?;
+    let mut head = vec![0u8; 12];
+    let got = read_full(&mut f, &mut head).map_err(io_err)?;
+    head.truncate(got);
+    let (hlen, start) = npy_header_len(&head, name)?;
+    if head.len() < start + hlen {
+        let mut rest = vec![0u8; start + hlen - head.len()];
+        let got = read_full(&mut f, &mut rest).map_err(io_err)?;
+        head.extend_from_slice(&rest[..got]);
+    }
+    let (rows, cols) = npy_shape(&head, hlen, start, name)?;
+    let mut cols_read = NpyColumns::new(rows, cols, name, opts)?;
+    // Whole rows at a time, 1 MiB or so per read.
+    let mut buf = vec![0u8; 8 * cols * (1 + (1 << 17) / cols)];
+    let mut pending = head.split_off(start + hlen);
+    loop {
+        let have = pending.len();
+        buf[..have].copy_from_slice(&pending);
+        let got = read_full(&mut f, &mut buf[have..]).map_err(io_err)?;
+        let len = have + got;
+        let whole = len - len % (8 * cols);
+        cols_read.push(&buf[..whole])?;
+        pending = buf[whole..len].to_vec();
+        if got == 0 || len < buf.len() {
+            if !pending.is_empty() {
+                cols_read.push_tail(pending.len())?;
             }
-        })?;
-    parse_npy(&bytes, name)
+            break;
+        }
+    }
+    cols_read.finish()
 }
 
-fn parse_npy(bytes: &[u8], name: &str) -> Result<Table, RecordingError> {
-    let bad = |why: String| RecordingError::Npy {
+/// Reads until `buf` is full or the end; returns the bytes read.
+fn read_full<R: Read>(r: &mut R, buf: &mut [u8]) -> std::io::Result<usize> {
+    let mut got = 0;
+    while got < buf.len() {
+        match r.read(&mut buf[got..]) {
+            Ok(0) => break,
+            Ok(n) => got += n,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(e),
+        }
+    }
+    Ok(got)
+}
+
+fn npy_error(name: &str, why: String) -> RecordingError {
+    RecordingError::Npy {
         path: name.to_string(),
         why,
-    };
-    if bytes.len() < 10 {
-        return Err(bad("shorter than an NPY header".into()));
     }
-    let major = bytes[6];
-    let (hlen, start) = match major {
-        1 => (u16::from_le_bytes([bytes[8], bytes[9]]) as usize, 10),
-        2 | 3 if bytes.len() >= 12 => (
+}
+
+/// The header length field and where the header starts, from the first bytes.
+fn npy_header_len(bytes: &[u8], name: &str) -> Result<(usize, usize), RecordingError> {
+    if bytes.len() < 10 {
+        return Err(npy_error(name, "shorter than an NPY header".into()));
+    }
+    match bytes[6] {
+        1 => Ok((u16::from_le_bytes([bytes[8], bytes[9]]) as usize, 10)),
+        2 | 3 if bytes.len() >= 12 => Ok((
             u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]) as usize,
             12,
-        ),
-        v => return Err(bad(format!("format version {v}.x (1, 2 and 3 are read)"))),
-    };
+        )),
+        v => Err(npy_error(
+            name,
+            format!("format version {v}.x (1, 2 and 3 are read)"),
+        )),
+    }
+}
+
+/// (rows, columns) from the header text; checks the data type, order and row count.
+fn npy_shape(
+    bytes: &[u8],
+    hlen: usize,
+    start: usize,
+    name: &str,
+) -> Result<(usize, usize), RecordingError> {
+    let bad = |why: String| npy_error(name, why);
     let header = bytes
         .get(start..start + hlen)
         .and_then(|h| std::str::from_utf8(h).ok())
@@ -702,41 +787,129 @@ fn parse_npy(bytes: &[u8], name: &str) -> Result<Table, RecordingError> {
             needed: MIN_SAMPLES,
         });
     }
-    let data = &bytes[start + hlen..];
-    let need = rows
-        .checked_mul(cols)
+    rows.checked_mul(cols)
         .and_then(|n| n.checked_mul(8))
         .ok_or_else(|| bad(format!("shape ({inner}) too large")))?;
-    if data.len() != need {
-        return Err(bad(format!(
-            "shape ({inner}) needs {need} bytes of data, the file has {}",
-            data.len()
-        )));
-    }
-    let columns: Vec<String> = (0..cols).map(|c| c.to_string()).collect();
-    let mut values: Vec<Option<Vec<f64>>> = vec![Some(Vec::with_capacity(rows)); cols];
-    for (r, chunk) in data.chunks_exact(8 * cols).enumerate() {
-        for (c, v) in chunk.chunks_exact(8).enumerate() {
-            let x = f64::from_le_bytes(v.try_into().expect("8 bytes"));
-            if !x.is_finite() {
-                return Err(RecordingError::NotFinite {
-                    path: name.to_string(),
-                    at: format!("row {r}"),
-                    column: c.to_string(),
-                    text: x.to_string(),
-                });
-            }
-            values[c].as_mut().expect("all").push(x);
+    Ok((rows, cols))
+}
+
+/// The selected columns of an NPY array, collected from its data bytes in order.
+struct NpyColumns {
+    rows: usize,
+    cols: usize,
+    name: String,
+    /// Rows seen so far.
+    row: usize,
+    values: Vec<Option<Vec<f64>>>,
+}
+
+impl NpyColumns {
+    fn new(
+        rows: usize,
+        cols: usize,
+        name: &str,
+        opts: &ReadOptions,
+    ) -> Result<NpyColumns, RecordingError> {
+        let columns: Vec<String> = (0..cols).map(|c| c.to_string()).collect();
+        let (mut idx, time) = wanted(&columns, opts, name)?;
+        idx.extend(time);
+        let per_column = (rows as u64).saturating_mul(8);
+        if per_column > crate::files::RECORDING_LIMIT {
+            return Err(npy_error(
+                name,
+                format!(
+                    "{rows} rows: more than the {} rows of one column this input may have (split or shorten it)",
+                    crate::files::RECORDING_LIMIT / 8
+                ),
+            ));
         }
+        let mut values: Vec<Option<Vec<f64>>> = vec![None; cols];
+        for &i in &idx {
+            values[i] = Some(Vec::with_capacity(rows));
+        }
+        Ok(NpyColumns {
+            rows,
+            cols,
+            name: name.to_string(),
+            row: 0,
+            values,
+        })
     }
-    Ok(Table {
-        labels: npy_labels(cols),
-        columns,
-        metadata: Vec::new(),
-        values,
-        lines: (0..rows as u64).collect(),
-        row_word: "row",
-    })
+
+    /// Whole rows of data bytes. Every value (kept or not) must be finite.
+    fn push(&mut self, data: &[u8]) -> Result<(), RecordingError> {
+        let n = data.len() / (8 * self.cols);
+        if self.row + n > self.rows {
+            return Err(self.size_error(8 * (self.row + n) * self.cols));
+        }
+        for (r, chunk) in data.chunks_exact(8 * self.cols).enumerate() {
+            for (c, v) in chunk.chunks_exact(8).enumerate() {
+                let x = f64::from_le_bytes(v.try_into().expect("8 bytes"));
+                if !x.is_finite() {
+                    return Err(RecordingError::NotFinite {
+                        path: self.name.clone(),
+                        at: format!("row {}", self.row + r),
+                        column: c.to_string(),
+                        text: x.to_string(),
+                    });
+                }
+                if let Some(col) = self.values[c].as_mut() {
+                    col.push(x);
+                }
+            }
+        }
+        self.row += n;
+        Ok(())
+    }
+
+    /// A trailing part row of `extra` bytes: the data length does not match the shape.
+    fn push_tail(&mut self, extra: usize) -> Result<(), RecordingError> {
+        Err(self.size_error(8 * self.row * self.cols + extra))
+    }
+
+    fn size_error(&self, have: usize) -> RecordingError {
+        npy_error(
+            &self.name,
+            format!(
+                "shape ({}, {}) needs {} bytes of data, the file has {}{have}",
+                self.rows,
+                self.cols,
+                8 * self.rows * self.cols,
+                if have > 8 * self.rows * self.cols {
+                    "at least "
+                } else {
+                    ""
+                }
+            ),
+        )
+    }
+
+    fn finish(self) -> Result<Table, RecordingError> {
+        if self.row != self.rows {
+            return Err(self.size_error(8 * self.row * self.cols));
+        }
+        Ok(Table {
+            labels: npy_labels(self.cols),
+            columns: (0..self.cols).map(|c| c.to_string()).collect(),
+            metadata: Vec::new(),
+            values: self.values,
+            lines: Lines::Rows(self.rows),
+            row_word: "row",
+        })
+    }
+}
+
+/// An NPY array held in memory (see [`read_bytes`]).
+fn parse_npy(bytes: &[u8], name: &str, opts: &ReadOptions) -> Result<Table, RecordingError> {
+    let (hlen, start) = npy_header_len(bytes, name)?;
+    let (rows, cols) = npy_shape(bytes, hlen, start, name)?;
+    let data = &bytes[start + hlen..];
+    let mut c = NpyColumns::new(rows, cols, name, opts)?;
+    if data.len() != 8 * rows * cols {
+        return Err(c.size_error(data.len()));
+    }
+    c.push(data)?;
+    c.finish()
 }
 
 fn unit_of(column: &str, unit: ColumnUnit, path: &str) -> Result<(f64, String), RecordingError> {
@@ -795,7 +968,7 @@ fn time_scale(column: &str) -> f64 {
     }
 }
 
-fn assemble(t: Table, path: &str, opts: &ReadOptions) -> Result<Recording, RecordingError> {
+fn assemble(mut t: Table, path: &str, opts: &ReadOptions) -> Result<Recording, RecordingError> {
     let (idx, _) = wanted(&t.columns, opts, path)?;
     let n = t.lines.len();
     if n < MIN_SAMPLES {
@@ -805,68 +978,23 @@ fn assemble(t: Table, path: &str, opts: &ReadOptions) -> Result<Recording, Recor
             needed: MIN_SAMPLES,
         });
     }
-    let at = |k: usize| format!("{} {}", t.row_word, t.lines[k]);
-    let from_time = |col: usize| -> Result<(f64, String), RecordingError> {
-        let name = &t.columns[col];
-        let s = time_scale(name);
-        let ts = t.values[col].as_ref().expect("parsed");
-        for k in 1..n {
-            if ts[k] <= ts[k - 1] {
-                return Err(RecordingError::TimeNotIncreasing {
-                    path: path.to_string(),
-                    at: at(k),
-                    column: name.clone(),
-                    prev: ts[k - 1] * s,
-                    this: ts[k] * s,
-                    kind: if ts[k] == ts[k - 1] {
-                        "duplicate time"
-                    } else {
-                        "time goes backwards"
-                    },
-                });
-            }
-        }
-        for k in 1..n {
-            if !((ts[k] - ts[k - 1]) * s).is_finite() || !((ts[n - 1] - ts[0]) * s).is_finite() {
-                return Err(RecordingError::TimeOverflow {
-                    path: path.to_string(),
-                    at: at(k),
-                    column: name.clone(),
-                    prev: ts[k - 1] * s,
-                    this: ts[k] * s,
-                });
-            }
-        }
-        let mut dts: Vec<f64> = ts.windows(2).map(|w| (w[1] - w[0]) * s).collect();
-        let mid = dts.len() / 2;
-        let median = *dts.select_nth_unstable_by(mid, f64::total_cmp).1;
-        for k in 1..n {
-            let dt = (ts[k] - ts[k - 1]) * s;
-            if !(dt >= 0.5 * median && dt <= 1.5 * median) {
-                return Err(RecordingError::NonUniform {
-                    path: path.to_string(),
-                    at: at(k),
-                    column: name.clone(),
-                    dt,
-                    median,
-                });
-            }
-        }
-        let mut rate = (n - 1) as f64 / ((ts[n - 1] - ts[0]) * s);
-        if (rate - rate.round()).abs() < 1e-9 * rate {
-            rate = rate.round();
-        }
-        if !(rate.is_finite() && rate > 0.0) {
-            // Time steps so small (e.g. subnormal) that 1/Δt overflows.
-            return Err(RecordingError::Rate {
-                path: path.to_string(),
-                value: rate.to_string(),
-                from: format!("column {name}"),
-            });
-        }
-        Ok((rate, format!("column {name}")))
-    };
-    let (rate_hz, rate_source) = match &opts.rate {
+    let (rate_hz, rate_source) = rate_of(&t, opts, path)?;
+    let (channels, notes) = channels(&mut t, &idx, opts, path)?;
+    Ok(Recording {
+        path: path.to_string(),
+        rate_hz,
+        rate_source,
+        unit_note: notes.join("; "),
+        available: t.columns.clone(),
+        metadata: t.metadata.into_iter().map(|(k, v, _)| (k, v)).collect(),
+        channels,
+    })
+}
+
+/// The sample rate and where it came from: given, metadata (checked against a `t_s`
+/// column) or the time column.
+fn rate_of(t: &Table, opts: &ReadOptions, path: &str) -> Result<(f64, String), RecordingError> {
+    Ok(match &opts.rate {
         RateSpec::Hz(hz) => {
             if !(hz.is_finite() && *hz > 0.0) {
                 return Err(RecordingError::Rate {
@@ -877,9 +1005,11 @@ fn assemble(t: Table, path: &str, opts: &ReadOptions) -> Result<Recording, Recor
             }
             (*hz, "given".to_string())
         }
-        RateSpec::TimeColumn(c) => {
-            from_time(t.columns.iter().position(|x| x == c).expect("checked"))?
-        }
+        RateSpec::TimeColumn(c) => rate_from_time(
+            t,
+            t.columns.iter().position(|x| x == c).expect("checked"),
+            path,
+        )?,
         RateSpec::Auto => {
             let meta = t
                 .metadata
@@ -891,7 +1021,7 @@ fn assemble(t: Table, path: &str, opts: &ReadOptions) -> Result<Recording, Recor
                     Ok(hz) if hz.is_finite() && hz > 0.0 => {
                         // A time column too: the two must agree (to 1 part in 10⁶).
                         if let Some(c) = t.columns.iter().position(|x| x == "t_s") {
-                            let (time_hz, _) = from_time(c)?;
+                            let (time_hz, _) = rate_from_time(t, c, path)?;
                             if (time_hz - hz).abs() > 1e-6 * hz {
                                 return Err(RecordingError::RateMismatch {
                                     path: path.to_string(),
@@ -914,17 +1044,92 @@ fn assemble(t: Table, path: &str, opts: &ReadOptions) -> Result<Recording, Recor
                     }
                 }
             } else if let Some(c) = t.columns.iter().position(|x| x == "t_s") {
-                from_time(c)?
+                rate_from_time(t, c, path)?
             } else {
                 return Err(RecordingError::NoRate {
                     path: path.to_string(),
                 });
             }
         }
-    };
+    })
+}
+
+/// The sample rate from time column `col`: strictly increasing, finite steps, every step
+/// within 0.5 … 1.5 of the median; rate = (n − 1)/(t_last − t_first).
+fn rate_from_time(t: &Table, col: usize, path: &str) -> Result<(f64, String), RecordingError> {
+    let n = t.lines.len();
+    let at = |k: usize| format!("{} {}", t.row_word, t.lines.get(k));
+    let name = &t.columns[col];
+    let s = time_scale(name);
+    let ts = t.values[col].as_ref().expect("parsed");
+    for k in 1..n {
+        if ts[k] <= ts[k - 1] {
+            return Err(RecordingError::TimeNotIncreasing {
+                path: path.to_string(),
+                at: at(k),
+                column: name.clone(),
+                prev: ts[k - 1] * s,
+                this: ts[k] * s,
+                kind: if ts[k] == ts[k - 1] {
+                    "duplicate time"
+                } else {
+                    "time goes backwards"
+                },
+            });
+        }
+    }
+    for k in 1..n {
+        if !((ts[k] - ts[k - 1]) * s).is_finite() || !((ts[n - 1] - ts[0]) * s).is_finite() {
+            return Err(RecordingError::TimeOverflow {
+                path: path.to_string(),
+                at: at(k),
+                column: name.clone(),
+                prev: ts[k - 1] * s,
+                this: ts[k] * s,
+            });
+        }
+    }
+    let mut dts: Vec<f64> = ts.windows(2).map(|w| (w[1] - w[0]) * s).collect();
+    let mid = dts.len() / 2;
+    let median = *dts.select_nth_unstable_by(mid, f64::total_cmp).1;
+    for k in 1..n {
+        let dt = (ts[k] - ts[k - 1]) * s;
+        if !(dt >= 0.5 * median && dt <= 1.5 * median) {
+            return Err(RecordingError::NonUniform {
+                path: path.to_string(),
+                at: at(k),
+                column: name.clone(),
+                dt,
+                median,
+            });
+        }
+    }
+    let mut rate = (n - 1) as f64 / ((ts[n - 1] - ts[0]) * s);
+    if (rate - rate.round()).abs() < 1e-9 * rate {
+        rate = rate.round();
+    }
+    if !(rate.is_finite() && rate > 0.0) {
+        // Time steps so small (e.g. subnormal) that 1/Δt overflows.
+        return Err(RecordingError::Rate {
+            path: path.to_string(),
+            value: rate.to_string(),
+            from: format!("column {name}"),
+        });
+    }
+    Ok((rate, format!("column {name}")))
+}
+
+/// The selected columns scaled to m/s² (each column's values moved, not copied, unless it
+/// is selected twice), with the unit notes; checks every value's magnitude.
+fn channels(
+    t: &mut Table,
+    idx: &[usize],
+    opts: &ReadOptions,
+    path: &str,
+) -> Result<(Vec<Channel>, Vec<String>), RecordingError> {
     let mut channels = Vec::new();
     let mut notes = Vec::new();
-    for &i in &idx {
+    for (pos, &i) in idx.iter().enumerate() {
         let (scale, note) = unit_of(&t.columns[i], opts.unit, path)?;
         if !notes.contains(&note) {
             notes.push(note);
@@ -936,26 +1141,26 @@ fn assemble(t: Table, path: &str, opts: &ReadOptions) -> Result<Recording, Recor
         {
             return Err(RecordingError::TooLarge {
                 path: path.to_string(),
-                at: at(k),
+                at: format!("{} {}", t.row_word, t.lines.get(k)),
                 column: shorten(&t.columns[i]),
                 text: v[k].to_string(),
                 value_mps2: v[k] * scale,
             });
         }
+        let mut samples = if idx[pos + 1..].contains(&i) {
+            v.clone()
+        } else {
+            t.values[i].take().expect("parsed")
+        };
+        for x in samples.iter_mut() {
+            *x *= scale;
+        }
         channels.push(Channel {
             name: t.labels[i].clone(),
-            samples_mps2: v.iter().map(|x| x * scale).collect(),
+            samples_mps2: samples,
         });
     }
-    Ok(Recording {
-        path: path.to_string(),
-        rate_hz,
-        rate_source,
-        unit_note: notes.join("; "),
-        available: t.columns.clone(),
-        metadata: t.metadata.into_iter().map(|(k, v, _)| (k, v)).collect(),
-        channels,
-    })
+    Ok((channels, notes))
 }
 
 #[cfg(test)]
@@ -1002,6 +1207,58 @@ mod tests {
         let junk = "\u{1}x\u{7f}y,".repeat(2000);
         let e = read_text(&format!("{junk}\n")).unwrap_err().to_string();
         assert!(e.len() < 1000, "{} bytes: {e}", e.len());
+    }
+
+    #[test]
+    fn npy_streamed_from_a_file_keeps_only_the_columns_read() {
+        // 300 000 rows × 4 columns (9.6 MB: several reads of the streamed reader).
+        let rows = 300_000usize;
+        let mut b = Vec::new();
+        crate::io::output::write_npy_header(&mut b, rows as u64, 4).unwrap();
+        for r in 0..rows {
+            for v in [r as f64 / 1000.0, r as f64, -(r as f64), 0.5] {
+                b.extend_from_slice(&v.to_le_bytes());
+            }
+        }
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("x.npy");
+        std::fs::write(&path, &b).unwrap();
+        let opts = ReadOptions {
+            columns: vec!["2".into()],
+            rate: RateSpec::TimeColumn("0".into()),
+            unit: ColumnUnit::Mps2,
+        };
+        let rec = read(&path, &opts).unwrap();
+        assert_eq!(rec.rate_hz, 1000.0);
+        assert_eq!(rec.channels.len(), 1);
+        assert_eq!(rec.channels[0].name, "ay");
+        let want: Vec<f64> = (0..rows).map(|r| -(r as f64)).collect();
+        assert_eq!(rec.channels[0].samples_mps2, want);
+        // The same from memory.
+        assert_eq!(
+            read_bytes(&b, "x.npy", &opts).unwrap(),
+            Recording {
+                path: "x.npy".into(),
+                ..rec
+            }
+        );
+        // A value that is not finite in a column not read is still an error, with its row.
+        let mut bad = b.clone();
+        let at = b.len() - 8 * 4 * 10 + 8 * 3;
+        bad[at..at + 8].copy_from_slice(&f64::NAN.to_le_bytes());
+        std::fs::write(&path, &bad).unwrap();
+        let e = read(&path, &opts).unwrap_err().to_string();
+        assert!(e.contains(&format!("row {}", rows - 10)), "{e}");
+        // Data shorter or longer than the shape, by a part row or whole rows.
+        for cut in [b.len() - 8, b.len() - 32, b.len() + 8, b.len() + 32] {
+            let mut v = b.clone();
+            v.resize(cut, 0);
+            std::fs::write(&path, &v).unwrap();
+            let e = read(&path, &opts).unwrap_err().to_string();
+            assert!(e.contains("needs 9600000 bytes of data"), "{cut}: {e}");
+            let e = read_bytes(&v, "x.npy", &opts).unwrap_err().to_string();
+            assert!(e.contains("needs 9600000 bytes of data"), "{cut}: {e}");
+        }
     }
 
     #[test]

@@ -404,6 +404,17 @@ impl OutputStage {
                 let (lo, hi) = self.swing.unwrap_or((f64::NEG_INFINITY, f64::INFINITY));
                 let clip = self.swing.is_some();
                 let (cpv, max) = (self.counts_per_volt, self.max_count);
+                // With a swing whose ends give 0 < V·counts/V < 2⁵¹, every product is in
+                // the range of `round_half_away_positive` (straight-line arithmetic).
+                if clip && lo * cpv > 0.0 && hi * cpv < 2_251_799_813_685_248.0 {
+                    for s in samples.iter_mut() {
+                        for (i, v) in s.iter_mut().enumerate() {
+                            let u = clamp_fast(self.zero_v[i] + self.sens_v[i] * *v, lo, hi);
+                            *v = clamp_fast(round_half_away_positive(u * cpv), 0.0, max);
+                        }
+                    }
+                    return;
+                }
                 for s in samples.iter_mut() {
                     for (i, v) in s.iter_mut().enumerate() {
                         let u = self.zero_v[i] + self.sens_v[i] * *v;
@@ -445,6 +456,18 @@ pub fn clamp_fast(x: f64, lo: f64, hi: f64) -> f64 {
     } else {
         x
     }
+}
+
+/// `x.round()` for 0 < x < 2⁵¹, bit for bit, in five arithmetic operations with no branch
+/// and no conversion: r = (x + 2⁵²) − 2⁵² is x rounded to the nearest integer with ties to
+/// even (exact: in [2⁵², 2⁵³) the spacing of doubles is 1), d = x − r is exact, and a tie
+/// rounded down (d = ½) is moved up by one, which makes every tie round away from zero.
+/// Outside 0 < x < 2⁵¹ the result is not `x.round()`: the caller checks the range.
+#[inline(always)]
+fn round_half_away_positive(x: f64) -> f64 {
+    const TWO52: f64 = 4_503_599_627_370_496.0;
+    let r = (x + TWO52) - TWO52;
+    r + if x - r == 0.5 { 1.0 } else { 0.0 }
 }
 
 /// `x.round()` (half away from zero), bit for bit, without the libm call on the usual
@@ -584,6 +607,34 @@ mod tests {
             assert_eq!(round_half_away(x).to_bits(), x.round().to_bits(), "{x}");
         }
         assert!(round_half_away(f64::NAN).is_nan());
+    }
+
+    #[test]
+    fn round_half_away_positive_is_round_in_its_range() {
+        let mut cases = vec![
+            f64::MIN_POSITIVE,
+            1e-300,
+            0.5,
+            1.5,
+            2.5,
+            4094.5,
+            4095.5,
+            0.49999999999999994,
+            0.5000000000000001,
+            4095.4999999999995,
+            1_125_899_906_842_623.5,
+            2_251_799_813_685_247.5,
+            2_251_799_813_685_247.0,
+        ];
+        cases.extend((1..40_000).map(|k| k as f64 * 0.1234567 + 1e-9));
+        cases.extend((1..10_000).map(|k| k as f64 * 0.5));
+        for x in cases {
+            assert_eq!(
+                round_half_away_positive(x).to_bits(),
+                x.round().to_bits(),
+                "{x}"
+            );
+        }
     }
 
     #[test]

@@ -1,0 +1,101 @@
+#!/usr/bin/env bash
+# Whole-process write throughput of `accelsim simulate` against `dd` writing the same bytes,
+# for a new and for a replaced file, and CSV with and without --digits.
+#
+#   bash bench/write_speed.sh                         # 1 h at 1 kHz, REPS=5
+#   DUR=24h REPS=3 bash bench/write_speed.sh          # the 24 h run (2.76 GB per NPY file)
+#   BEFORE=/path/to/old/accelsim bash bench/write_speed.sh   # also time another binary
+#
+# Every case runs REPS times, interleaved (case order rotated each repetition), so all see
+# the same machine load; the summary gives medians and the ratios of medians.
+#   npy-new       accelsim simulate ADXL335 --duration $DUR --rate 1kHz -o F.npy (F absent)
+#   npy-replace   the same with F.npy already there (the previous run's file)
+#   dd-new        dd if=/dev/zero of=F.bin bs=1M, the NPY file's byte count (F absent)
+#   dd-replace    the same over an existing F.bin (dd truncates it, as a replace frees it)
+#   csv           ... -o F.csv (replacing; shortest round-trip numbers)
+#   csv-digits6   ... --digits 6 -o F.csv (replacing)
+# Wall time from GNU time (%e, %M peak RSS); files under $TMPDIR (default /tmp), deleted.
+set -euo pipefail
+trap 'rc=$?; echo "write_speed.sh: FAILED (exit $rc) at line $LINENO: $BASH_COMMAND" >&2; exit $rc' ERR
+set -E
+
+cd "$(dirname "${BASH_SOURCE[0]}")/.."
+REPS=${REPS:-5}
+DUR=${DUR:-1h}
+TMP=${TMPDIR:-/tmp}
+WORK=$(mktemp -d "$TMP/accelsim-write.XXXXXX")
+trap 'rm -rf "$WORK"' EXIT
+if ! /usr/bin/time -f %e -o /dev/null true 2>/dev/null; then
+    echo "needs GNU time (/usr/bin/time): apt-get install time" >&2
+    exit 1
+fi
+
+cargo build --release -p accelsim-cli 2>&1 | tail -n 1
+BIN=target/release/accelsim
+echo "machine: $(nproc) cores, $(lscpu | sed -n 's/^Model name: *//p'); $(df -T "$WORK" | awk 'NR==2 {print $2}') at $WORK"
+echo "date:    $(date -u +%Y-%m-%dT%H:%M:%SZ); load: $(uptime | sed 's/.*load average: //')"
+
+SIM=(simulate ADXL335 --duration "$DUR" --rate 1kHz)
+"$BIN" "${SIM[@]}" -o "$WORK/probe.npy" 2>/dev/null
+BYTES=$(stat -c %s "$WORK/probe.npy")
+N=$(((BYTES - 128) / 32))
+rm -f "$WORK/probe.npy"
+echo "run:     $BIN ${SIM[*]}: $N samples, NPY $BYTES bytes"
+
+RES=$WORK/res.tsv
+: >"$RES"
+timed() { # CASE CMD... : run under GNU time, record wall and peak RSS
+    local case=$1
+    shift
+    /usr/bin/time -f '%e %M' -o "$WORK/t" "$@" 2>/dev/null >/dev/null
+    read -r wall rss <"$WORK/t"
+    printf '%s\t%s\t%s\n' "$case" "$wall" "$rss" >>"$RES"
+    printf '  %-20s %8.2f s %8.1f M samples/s  peak RSS %7d KB\n' "$case" "$wall" \
+        "$(echo "$N / $wall / 1000000" | bc -l)" "$rss"
+}
+one() { # CASE
+    case $1 in
+    npy-new) rm -f "$WORK/a.npy"; sync; timed "$1" "$BIN" "${SIM[@]}" -o "$WORK/a.npy" ;;
+    npy-replace) [ -f "$WORK/a.npy" ] || "$BIN" "${SIM[@]}" -o "$WORK/a.npy" 2>/dev/null; sync
+        timed "$1" "$BIN" "${SIM[@]}" -o "$WORK/a.npy" ;;
+    dd-new) rm -f "$WORK/d.bin"; sync
+        timed "$1" dd if=/dev/zero of="$WORK/d.bin" bs=1M count="$BYTES" iflag=count_bytes ;;
+    dd-replace) [ -f "$WORK/d.bin" ] || dd if=/dev/zero of="$WORK/d.bin" bs=1M count="$BYTES" iflag=count_bytes 2>/dev/null; sync
+        timed "$1" dd if=/dev/zero of="$WORK/d.bin" bs=1M count="$BYTES" iflag=count_bytes ;;
+    csv) sync; timed "$1" "$BIN" "${SIM[@]}" -o "$WORK/a.csv" ;;
+    csv-digits6) sync; timed "$1" "$BIN" "${SIM[@]}" --digits 6 -o "$WORK/a.csv" ;;
+    before-npy-replace) sync; timed "$1" "$BEFORE" "${SIM[@]}" -o "$WORK/a.npy" ;;
+    before-csv) sync; timed "$1" "$BEFORE" "${SIM[@]}" -o "$WORK/a.csv" ;;
+    esac
+}
+CASES=(npy-new npy-replace dd-new dd-replace csv csv-digits6)
+[ -z "${BEFORE:-}" ] || CASES+=(before-npy-replace before-csv)
+for r in $(seq 1 "$REPS"); do
+    echo "rep $r"
+    k=${#CASES[@]}
+    for j in $(seq 0 $((k - 1))); do one "${CASES[$(((j + r) % k))]}"; done
+done
+echo
+echo "load after: $(uptime | sed 's/.*load average: //')"
+python3 - "$RES" "$N" <<'EOF'
+import statistics, sys
+rows = {}
+for line in open(sys.argv[1]):
+    c, w, r = line.split("\t")
+    rows.setdefault(c, []).append((float(w), int(r)))
+n = int(sys.argv[2])
+med = {c: statistics.median(w for w, _ in v) for c, v in rows.items()}
+print(f"{'case':20} {'median s':>9} {'M samples/s':>12} {'max RSS KB':>11}")
+for c, v in rows.items():
+    print(f"{c:20} {med[c]:9.2f} {n / med[c] / 1e6:12.1f} {max(r for _, r in v):11d}")
+print()
+def ratio(a, b, what):
+    if a in med and b in med:
+        print(f"  {what}: {med[b] / med[a]:.2f}")
+ratio("npy-new", "dd-new", "NPY new / dd new (throughput ratio)")
+ratio("npy-replace", "dd-replace", "NPY replace / dd replace")
+ratio("csv", "npy-replace", "CSV / NPY (throughput ratio)")
+ratio("csv-digits6", "npy-replace", "CSV --digits 6 / NPY")
+ratio("npy-replace", "before-npy-replace", "speed-up NPY replace, this / BEFORE")
+ratio("csv", "before-csv", "speed-up CSV, this / BEFORE")
+EOF

@@ -5,6 +5,7 @@
 #   bash bench/write_speed.sh                         # 1 h at 1 kHz, REPS=5
 #   DUR=24h REPS=3 bash bench/write_speed.sh          # the 24 h run (2.76 GB per NPY file)
 #   BEFORE=/path/to/old/accelsim bash bench/write_speed.sh   # also time another binary
+#   CASES="npy-new npy-replace dd-new dd-replace" bash bench/write_speed.sh   # a subset
 #
 # Every case runs REPS times, interleaved (case order rotated each repetition), so all see
 # the same machine load; the summary gives medians and the ratios of medians.
@@ -14,7 +15,7 @@
 #   dd-replace    the same over an existing F.bin (dd truncates it, as a replace frees it)
 #   csv           ... -o F.csv (replacing; shortest round-trip numbers)
 #   csv-digits6   ... --digits 6 -o F.csv (replacing)
-# Wall time from GNU time (%e, %M peak RSS); files under $TMPDIR (default /tmp), deleted.
+# Wall time and CPU (user + sys) from GNU time (%e, %U + %S; %M peak RSS); files under $TMPDIR (default /tmp), deleted.
 set -euo pipefail
 trap 'rc=$?; echo "write_speed.sh: FAILED (exit $rc) at line $LINENO: $BASH_COMMAND" >&2; exit $rc' ERR
 set -E
@@ -47,11 +48,11 @@ RES=$WORK/res.tsv
 timed() { # CASE CMD... : run under GNU time, record wall and peak RSS
     local case=$1
     shift
-    /usr/bin/time -f '%e %M' -o "$WORK/t" "$@" 2>/dev/null >/dev/null
-    read -r wall rss <"$WORK/t"
-    printf '%s\t%s\t%s\n' "$case" "$wall" "$rss" >>"$RES"
-    printf '  %-20s %8.2f s %8.1f M samples/s  peak RSS %7d KB\n' "$case" "$wall" \
-        "$(echo "$N / $wall / 1000000" | bc -l)" "$rss"
+    /usr/bin/time -f '%e %M %U %S' -o "$WORK/t" "$@" 2>/dev/null >/dev/null
+    read -r wall rss user sys <"$WORK/t"
+    printf '%s\t%s\t%s\t%s\n' "$case" "$wall" "$rss" "$(echo "$user + $sys" | bc -l)" >>"$RES"
+    printf '  %-20s %8.2f s %8.1f M samples/s  CPU %6.2f s  peak RSS %7d KB\n' "$case" "$wall" \
+        "$(echo "$N / $wall / 1000000" | bc -l)" "$(echo "$user + $sys" | bc -l)" "$rss"
 }
 one() { # CASE
     case $1 in
@@ -68,7 +69,7 @@ one() { # CASE
     before-csv) sync; timed "$1" "$BEFORE" "${SIM[@]}" -o "$WORK/a.csv" ;;
     esac
 }
-CASES=(npy-new npy-replace dd-new dd-replace csv csv-digits6)
+read -r -a CASES <<<"${CASES:-npy-new npy-replace dd-new dd-replace csv csv-digits6}"
 [ -z "${BEFORE:-}" ] || CASES+=(before-npy-replace before-csv)
 for r in $(seq 1 "$REPS"); do
     echo "rep $r"
@@ -81,13 +82,14 @@ python3 - "$RES" "$N" <<'EOF'
 import statistics, sys
 rows = {}
 for line in open(sys.argv[1]):
-    c, w, r = line.split("\t")
-    rows.setdefault(c, []).append((float(w), int(r)))
+    c, w, r, cpu = line.split("\t")
+    rows.setdefault(c, []).append((float(w), int(r), float(cpu)))
 n = int(sys.argv[2])
-med = {c: statistics.median(w for w, _ in v) for c, v in rows.items()}
-print(f"{'case':20} {'median s':>9} {'M samples/s':>12} {'max RSS KB':>11}")
+med = {c: statistics.median(w for w, _, _ in v) for c, v in rows.items()}
+cpu = {c: statistics.median(x for _, _, x in v) for c, v in rows.items()}
+print(f"{'case':20} {'median s':>9} {'M samples/s':>12} {'median CPU s':>13} {'max RSS KB':>11}")
 for c, v in rows.items():
-    print(f"{c:20} {med[c]:9.2f} {n / med[c] / 1e6:12.1f} {max(r for _, r in v):11d}")
+    print(f"{c:20} {med[c]:9.2f} {n / med[c] / 1e6:12.1f} {cpu[c]:13.2f} {max(r for _, r, _ in v):11d}")
 print()
 def ratio(a, b, what):
     if a in med and b in med:

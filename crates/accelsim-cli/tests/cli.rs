@@ -1481,3 +1481,43 @@ fn parts_compare_puts_figures_side_by_side_with_sources() {
     let line = list.lines().find(|l| l.starts_with("ADXL355")).unwrap();
     assert!(line.contains("industrial") && line.contains("/"), "{line}");
 }
+
+#[test]
+fn csv_digits_rounds_the_values_of_the_lossless_csv() {
+    let args = [
+        "simulate",
+        "ADXL335",
+        "--duration",
+        "2s",
+        "--rate",
+        "200Hz",
+        "--seed",
+        "5",
+        "-o",
+        "-",
+    ];
+    let exact = ok(&args);
+    let mut with = args.to_vec();
+    with.extend(["--digits", "6"]);
+    let fixed = ok(&with);
+    let (e, f): (Vec<&str>, Vec<&str>) = (exact.lines().collect(), fixed.lines().collect());
+    assert_eq!(e.len(), 401);
+    assert_eq!(e.len(), f.len());
+    assert_eq!(e[0], f[0], "same header");
+    for (a, b) in e[1..].iter().zip(&f[1..]) {
+        let (a, b): (Vec<&str>, Vec<&str>) = (a.split(',').collect(), b.split(',').collect());
+        assert_eq!(a[0], b[0], "the time column stays exact");
+        for (x, y) in a[1..].iter().zip(&b[1..]) {
+            let dec = y.split('.').nth(1).expect("a decimal point");
+            assert_eq!(dec.len(), 6, "{y}");
+            let (x, y): (f64, f64) = (x.parse().unwrap(), y.parse().unwrap());
+            assert!((x - y).abs() <= 0.5e-6 * (1.0 + 1e-9), "{x} vs {y}");
+        }
+    }
+    let o = run(&[
+        "simulate", "ADXL335", "--digits", "3", "--format", "npy", "-o", "-",
+    ]);
+    assert_fails(&o, "--digits with NPY", &["--digits", "NPY"]);
+    let o = run(&["simulate", "ADXL335", "--digits", "16"]);
+    assert_fails(&o, "--digits 16", &["--digits"]);
+}

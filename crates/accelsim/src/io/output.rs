@@ -333,34 +333,69 @@ pub fn push_fixed(line: &mut Vec<u8>, x: f64, digits: u32, pow10: f64, ryu: &mut
         line.extend_from_slice(ryu.format(x).as_bytes());
         return;
     }
-    let r = p.round() as i64;
     if x < 0.0 {
         line.push(b'-');
     }
-    let mut u = r.unsigned_abs();
-    // Digits from the right into a small buffer: `digits` fraction digits, the point,
-    // then at least one integer digit.
+    // |r| < 2⁵³; integer part and `digits` fraction digits, two at a time from the right.
+    let u = p.round().abs() as u64;
+    let scale = POW10[digits as usize];
+    let (mut int, mut frac) = (u / scale, u % scale);
     let mut buf = [0u8; 40];
     let mut at = buf.len();
-    for _ in 0..digits {
+    let mut left = digits as usize;
+    while left >= 2 {
+        let d = (frac % 100) as usize;
+        frac /= 100;
+        at -= 2;
+        buf[at..at + 2].copy_from_slice(&PAIRS[2 * d..2 * d + 2]);
+        left -= 2;
+    }
+    if left == 1 {
         at -= 1;
-        buf[at] = b'0' + (u % 10) as u8;
-        u /= 10;
+        buf[at] = b'0' + frac as u8;
     }
     if digits > 0 {
         at -= 1;
         buf[at] = b'.';
     }
-    loop {
+    while int >= 100 {
+        let d = (int % 100) as usize;
+        int /= 100;
+        at -= 2;
+        buf[at..at + 2].copy_from_slice(&PAIRS[2 * d..2 * d + 2]);
+    }
+    if int >= 10 {
+        at -= 2;
+        buf[at..at + 2].copy_from_slice(&PAIRS[2 * int as usize..2 * int as usize + 2]);
+    } else {
         at -= 1;
-        buf[at] = b'0' + (u % 10) as u8;
-        u /= 10;
-        if u == 0 {
-            break;
-        }
+        buf[at] = b'0' + int as u8;
     }
     line.extend_from_slice(&buf[at..]);
 }
+
+/// 10^k, k = 0 … [`MAX_DIGITS`].
+const POW10: [u64; 16] = {
+    let mut t = [1u64; 16];
+    let mut k = 1;
+    while k < 16 {
+        t[k] = t[k - 1] * 10;
+        k += 1;
+    }
+    t
+};
+
+/// "00", "01", … "99".
+const PAIRS: [u8; 200] = {
+    let mut t = [0u8; 200];
+    let mut k = 0;
+    while k < 100 {
+        t[2 * k] = b'0' + (k / 10) as u8;
+        t[2 * k + 1] = b'0' + (k % 10) as u8;
+        k += 1;
+    }
+    t
+};
 
 /// NPY v1.0 header for a C-order float64 array of shape (rows, cols), padded so the data
 /// start on a 64-byte boundary.
@@ -610,12 +645,36 @@ impl AtomicFile {
                         "interrupted before the output was put in place",
                     ));
                 }
-                let r = tmp.persist(&self.target).map(drop).map_err(|e| e.error);
+                let r = if keep.is_some() {
+                    replace_by_exchange(tmp, &self.target)
+                } else {
+                    tmp.persist(&self.target).map(drop).map_err(|e| e.error)
+                };
                 drop(l);
                 r
             }
         }
     }
+}
+
+/// Puts the finished temporary `tmp` in place of the existing regular file `target`.
+///
+/// On Linux, by `renameat2(RENAME_EXCHANGE)`: the two names swap atomically (a reader sees
+/// the old file or the new one, never neither), then the temporary's name, which now holds
+/// the old file, is removed. A plain rename over an existing file makes ext4 (its default
+/// `auto_da_alloc`) write the new file's data out before the rename returns, which cost a
+/// 24 h NPY run (2.8 GB) several seconds; the exchange does not. Where the exchange is not
+/// supported (another OS or file system), a plain atomic rename.
+fn replace_by_exchange(tmp: tempfile::NamedTempFile, target: &Path) -> io::Result<()> {
+    #[cfg(target_os = "linux")]
+    {
+        use rustix::fs::{renameat_with, RenameFlags, CWD};
+        if renameat_with(CWD, tmp.path(), CWD, target, RenameFlags::EXCHANGE).is_ok() {
+            // The temporary's name now holds the replaced file: dropping `tmp` removes it.
+            return tmp.close();
+        }
+    }
+    tmp.persist(target).map(drop).map_err(|e| e.error)
 }
 
 impl Write for AtomicFile {
@@ -832,6 +891,26 @@ mod tests {
         let mode = std::fs::metadata(&target).unwrap().permissions().mode() & 0o777;
         assert_eq!(mode, 0o640);
         assert_eq!(std::fs::read(&target).unwrap(), b"new");
+        // The replaced file is gone (no temporary holding it is left), and a reader that
+        // opened the old file before the commit still reads the old content.
+        let names = |d: &Path| {
+            let mut v: Vec<String> = std::fs::read_dir(d)
+                .unwrap()
+                .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+                .collect();
+            v.sort();
+            v
+        };
+        assert_eq!(names(dir.path()), ["out.csv"]);
+        let mut reader = std::fs::File::open(&target).unwrap();
+        let mut f = AtomicFile::create(&target).unwrap();
+        f.write_all(b"newer").unwrap();
+        f.commit().unwrap();
+        let mut old = String::new();
+        std::io::Read::read_to_string(&mut reader, &mut old).unwrap();
+        assert_eq!(old, "new");
+        assert_eq!(std::fs::read(&target).unwrap(), b"newer");
+        assert_eq!(names(dir.path()), ["out.csv"]);
         // A new file: the mode File::create gives (0666 less the umask), not the 0600 of a
         // temporary.
         let plain = dir.path().join("plain");

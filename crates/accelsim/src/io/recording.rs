@@ -354,8 +354,9 @@ pub fn read(path: &Path, opts: &ReadOptions) -> Result<Recording, RecordingError
     };
     let mut magic = [0u8; 6];
     let is_npy = {
+        // The larger NPY cap for the probe: a CSV is then opened under its own cap.
         let mut f =
-            crate::files::open_capped(path, crate::files::RECORDING_LIMIT).map_err(io_err)?;
+            crate::files::open_capped(path, crate::files::NPY_RECORDING_LIMIT).map_err(io_err)?;
         let mut got = 0;
         while got < 6 {
             let n = f.read(&mut magic[got..]).map_err(io_err)?;

@@ -553,7 +553,10 @@ impl AtomicFile {
             });
         }
         let keep = match kind {
-            OutputKind::Replace => Some(Box::new(std::fs::metadata(target)?)),
+            OutputKind::Replace => {
+                drop_cached_pages(target);
+                Some(Box::new(std::fs::metadata(target)?))
+            }
             _ => None,
         };
         let dir = target
@@ -655,6 +658,19 @@ impl AtomicFile {
             }
         }
     }
+}
+
+/// Asks the kernel to drop the page-cache copy of the file about to be replaced (Linux,
+/// `posix_fadvise(POSIX_FADV_DONTNEED)`; a hint: the file itself is untouched and stays
+/// readable). Its cached pages would otherwise have to be reclaimed while the new file is
+/// written, which made replacing a 2.8 GB output markedly slower than writing a new one.
+fn drop_cached_pages(target: &Path) {
+    #[cfg(target_os = "linux")]
+    if let Ok(f) = File::open(target) {
+        let _ = rustix::fs::fadvise(&f, 0, None, rustix::fs::Advice::DontNeed);
+    }
+    #[cfg(not(target_os = "linux"))]
+    let _ = target;
 }
 
 /// Puts the finished temporary `tmp` in place of the existing regular file `target`.

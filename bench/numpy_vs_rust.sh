@@ -21,6 +21,7 @@
 #    imports included, ~0.5–1 s here); numpy's in-process generation time (what a
 #    notebook user with the imports done would see) is reported as well. Statistics are
 #    computed in separate, untimed runs.
+#    A mismatch stops the script (exit 1); ALLOW_MODEL_MISMATCH=1 times it anyway, warned.
 # 5. Reports median and best wall time, samples/s, the ratios numpy/accelsim, and the
 #    per-axis mean, std and std of first differences of both outputs' counts.
 set -euo pipefail
@@ -70,7 +71,7 @@ echo
 echo "== deterministic part (no white, slow or filter noise): accelsim vs numpy, sample by sample"
 "$BIN" "${BASE[@]}" --no-noise --no-slow-noise -o "$WORK/det_rs.npy"
 "$PY" bench/numpy_model.py --samples $N --no-noise -o "$WORK/det_np.npy" >/dev/null
-"$PY" - "$WORK/det_rs.npy" "$WORK/det_np.npy" <<'EOF'
+if "$PY" - "$WORK/det_rs.npy" "$WORK/det_np.npy" <<'EOF'
 import sys, numpy as np
 a, b = np.load(sys.argv[1]), np.load(sys.argv[2])
 assert a.shape == b.shape, (a.shape, b.shape)
@@ -78,8 +79,17 @@ mis = (a[:, 1:] != b[:, 1:]).sum(axis=0)
 print(f"shape {a.shape}; samples whose counts differ per axis: {mis.tolist()}; "
       f"max |Δt| = {abs(a[:, 0] - b[:, 0]).max():.3g} s")
 if mis.sum() != 0:
-    sys.exit("deterministic part differs between accelsim and numpy")
+    print("DETERMINISTIC PART DIFFERS: bench/numpy_model.py no longer computes accelsim's chain",
+          file=sys.stderr)
+    sys.exit(1)
 EOF
+then :; elif [ "${ALLOW_MODEL_MISMATCH:-0}" = 1 ]; then
+    echo "WARNING: continuing with ALLOW_MODEL_MISMATCH=1: the timings compare a numpy model" >&2
+    echo "         that no longer gives accelsim's deterministic output (same work per sample)" >&2
+else
+    echo "numpy_vs_rust.sh: FAILED: the numpy model and accelsim disagree (ALLOW_MODEL_MISMATCH=1 to time anyway)" >&2
+    exit 1
+fi
 rm -f "$WORK"/det_*.npy
 echo
 

@@ -329,7 +329,8 @@ pub const MAX_DIGITS: u32 = 15;
 /// in shortest round-trip form instead (as without `digits`).
 pub fn push_fixed(line: &mut Vec<u8>, x: f64, digits: u32, pow10: f64, ryu: &mut ryu::Buffer) {
     let p = x * pow10;
-    if !(p.abs() < 9_007_199_254_740_992.0) {
+    // Also NaN (every comparison false) and ±∞.
+    if p.is_nan() || p.abs() >= 9_007_199_254_740_992.0 {
         line.extend_from_slice(ryu.format(x).as_bytes());
         return;
     }

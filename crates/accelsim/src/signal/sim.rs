@@ -574,10 +574,10 @@ impl FullChain {
         }
     }
 
-    // Indexed loops on purpose: several parallel per-axis arrays, indexed by axis.
-    #[allow(clippy::needless_range_loop)]
     /// Step 3 of a block: the one-pole filter recursion z ← a·z + (1 − a)·x + q·ε (z = x on
     /// unfiltered axes), saturation by [`clamp_fast`] and the axis mask, into `block`.
+    // Indexed loops on purpose: several parallel per-axis arrays, indexed by axis.
+    #[allow(clippy::needless_range_loop)]
     fn block_output(
         &mut self,
         k: &BlockConstants,

@@ -3,7 +3,7 @@
 use std::io::{self, Write};
 use std::path::PathBuf;
 
-use accelsim::io::output::{AccelUnit, Format, SampleWriter};
+use accelsim::io::output::{AccelUnit, Format, SampleWriter, WRITE_BUFFER};
 use accelsim::model::decode::Adc;
 use accelsim::model::equations::ModelForm;
 use accelsim::model::params::{derive, Convention};
@@ -150,6 +150,12 @@ pub struct Args {
     /// Output format; by default from the file extension (CSV for -).
     #[arg(long, value_parser = ["csv", "npy"])]
     format: Option<String>,
+    /// CSV only: write the value columns with exactly N decimals (0 … 15; e.g. 6 for µg
+    /// in g) instead of the default shortest round-trip form, which is lossless. Faster
+    /// and shorter files; each value is rounded to N decimals. The time column stays
+    /// exact.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(0..=15))]
+    digits: Option<u32>,
     /// Also plot the whole trace (.png or .svg; a long run as a min/max envelope; with
     /// --scenario the truth and the error, with a temperature profile the temperature).
     #[arg(long, allow_hyphen_values = true)]
@@ -270,17 +276,7 @@ pub fn run(a: Args) -> Result<()> {
     }
     apply_overrides(&a, &mut params)?;
     let part = Part::new(&params, which);
-    let chain = if a.ideal {
-        Chain::default()
-    } else {
-        Chain {
-            slow_noise: !a.no_slow_noise,
-            turn_on_bias: !a.no_turn_on_bias,
-            filter: !a.no_filter,
-            temperature: !a.no_temperature,
-            saturation: !a.no_saturation,
-        }
-    };
+    let chain = chain_of(&a);
     let config = SimConfig {
         rate_hz: rate,
         duration_s: duration,
@@ -320,6 +316,35 @@ pub fn run(a: Args) -> Result<()> {
     }
 }
 
+/// The chain switches of --ideal and the --no-… options.
+fn chain_of(a: &Args) -> Chain {
+    if a.ideal {
+        Chain::default()
+    } else {
+        Chain {
+            slow_noise: !a.no_slow_noise,
+            turn_on_bias: !a.no_turn_on_bias,
+            filter: !a.no_filter,
+            temperature: !a.no_temperature,
+            saturation: !a.no_saturation,
+        }
+    }
+}
+
+/// A progress bar for long runs to a file (hidden otherwise).
+fn progress_bar(total: u64, output: &str) -> ProgressBar {
+    if total > 2_000_000 && output != "-" {
+        let pb = ProgressBar::new(total);
+        pb.set_style(
+            ProgressStyle::with_template("{bar:40} {percent:>3}% {pos}/{len} samples, eta {eta}")
+                .expect("template"),
+        );
+        pb
+    } else {
+        ProgressBar::hidden()
+    }
+}
+
 /// Runs the simulation of any scenario and writes its output and plot.
 fn go<S: Scenario>(
     a: &Args,
@@ -345,16 +370,7 @@ fn go<S: Scenario>(
     };
     let total = sim.len();
     let format = output_format(a, spec, total)?;
-    let progress = if total > 2_000_000 && a.output != "-" {
-        let pb = ProgressBar::new(total);
-        pb.set_style(
-            ProgressStyle::with_template("{bar:40} {percent:>3}% {pos}/{len} samples, eta {eta}")
-                .expect("template"),
-        );
-        pb
-    } else {
-        ProgressBar::hidden()
-    };
+    let progress = progress_bar(total, &a.output);
     let (plot_scale, y_unit) = plot_unit(stage.stage(), unit);
     let show_truth = stage.stage() == Stage::Acceleration && a.scenario.is_some();
     let mut recorder = a.plot.as_ref().map(|_| TraceRecorder::new(total, rate));
@@ -365,11 +381,12 @@ fn go<S: Scenario>(
             Stage::Acceleration => (unit.suffix(), unit.from_mps2()),
             st => (st.suffix(), 1.0),
         };
-        let mut writer = if a.truth {
+        let writer = if a.truth {
             SampleWriter::with_truth(w, format, axes, suffix, scale, unit, rate, total)?
         } else {
             SampleWriter::with_unit(w, format, axes, suffix, scale, rate, total)?
         };
+        let mut writer = writer.digits(a.digits)?;
         let mut truth = vec![[0.0; 3]; CHUNK];
         loop {
             let first = sim.position();
@@ -385,13 +402,7 @@ fn go<S: Scenario>(
             if n == 0 {
                 break;
             }
-            if stage.stage() != Stage::Acceleration {
-                for s in &mut buf[..n] {
-                    for (i, v) in s.iter_mut().enumerate() {
-                        *v = stage.convert(i, *v);
-                    }
-                }
-            }
+            stage.convert_block(&mut buf[..n]);
             if let Some(rec) = recorder.as_mut() {
                 for (k, y) in buf[..n].iter().enumerate() {
                     let t = sim.time_s(first + k as u64);
@@ -416,7 +427,7 @@ fn go<S: Scenario>(
     let mut outs = Outputs::new();
     if a.output == "-" {
         let stdout = io::stdout();
-        let mut lock = io::BufWriter::with_capacity(1 << 20, stdout.lock());
+        let mut lock = io::BufWriter::with_capacity(WRITE_BUFFER, stdout.lock());
         // [outputs] A closed pipe ends quietly, another write error with status 1.
         crate::outputs::stdout_result(pump(&mut lock).and_then(|_| Ok(lock.flush()?)))?;
     } else {
@@ -460,6 +471,11 @@ fn output_format(a: &Args, spec: &accelsim::spec::Spec, total: u64) -> Result<Fo
         None if a.output == "-" => Format::Csv,
         None => Format::from_path(std::path::Path::new(&a.output)),
     };
+    if format == Format::Npy && a.digits.is_some() {
+        bail!(
+            "--digits has no effect on NPY output (float64 is exact): drop --digits or write CSV"
+        );
+    }
     if a.output == "-" && format == Format::Npy && is_terminal_stdout() {
         bail!("refusing to write binary NPY to a terminal: give -o FILE.npy or pipe the output");
     }

@@ -384,6 +384,56 @@ impl OutputStage {
         }
     }
 
+    /// Converts every sample of `samples` in place, the same values as [`OutputStage::convert`]
+    /// per value (bit for bit), with the stage's `match` taken once per call rather than
+    /// once per value, and axis by axis so each loop is a straight run of arithmetic.
+    pub fn convert_block(&self, samples: &mut [[f64; 3]]) {
+        match self.stage {
+            Stage::Acceleration => {}
+            Stage::Volts { .. } => {
+                let (lo, hi) = self.swing.unwrap_or((f64::NEG_INFINITY, f64::INFINITY));
+                let clip = self.swing.is_some();
+                for s in samples.iter_mut() {
+                    for (i, v) in s.iter_mut().enumerate() {
+                        let u = self.zero_v[i] + self.sens_v[i] * *v;
+                        *v = if clip { clamp_fast(u, lo, hi) } else { u };
+                    }
+                }
+            }
+            Stage::Counts { .. } => {
+                let (lo, hi) = self.swing.unwrap_or((f64::NEG_INFINITY, f64::INFINITY));
+                let clip = self.swing.is_some();
+                let (cpv, max) = (self.counts_per_volt, self.max_count);
+                // With a swing whose ends give 0 < V·counts/V < 2⁵¹, every product is in
+                // the range of `round_half_away_positive` (straight-line arithmetic).
+                if clip && lo * cpv > 0.0 && hi * cpv < 2_251_799_813_685_248.0 {
+                    for s in samples.iter_mut() {
+                        for (i, v) in s.iter_mut().enumerate() {
+                            let u = clamp_fast(self.zero_v[i] + self.sens_v[i] * *v, lo, hi);
+                            *v = clamp_fast(round_half_away_positive(u * cpv), 0.0, max);
+                        }
+                    }
+                    return;
+                }
+                for s in samples.iter_mut() {
+                    for (i, v) in s.iter_mut().enumerate() {
+                        let u = self.zero_v[i] + self.sens_v[i] * *v;
+                        let u = if clip { clamp_fast(u, lo, hi) } else { u };
+                        *v = clamp_fast(round_half_away(u * cpv), 0.0, max);
+                    }
+                }
+            }
+            Stage::Codes => {
+                let (lo, hi) = self.code_range;
+                for s in samples.iter_mut() {
+                    for (i, v) in s.iter_mut().enumerate() {
+                        *v = clamp_fast((*v * self.lsb_per_mps2[i]).round(), lo, hi);
+                    }
+                }
+            }
+        }
+    }
+
     #[inline]
     fn volts(&self, axis: usize, a: f64) -> f64 {
         let v = self.zero_v[axis] + self.sens_v[axis] * a;
@@ -392,6 +442,32 @@ impl OutputStage {
             None => v,
         }
     }
+}
+
+/// `x` clamped to `lo … hi` (lo ≤ hi) by two compares, which compile to one `maxsd` and
+/// one `minsd` (no branch). The same value as `x.clamp(lo, hi)` and as
+/// `x.max(lo).min(hi)` for every non-NaN `x`; a NaN stays NaN (where `f64::max` would
+/// return `lo`), which cannot arise from finite inputs.
+#[inline(always)]
+pub fn clamp_fast(x: f64, lo: f64, hi: f64) -> f64 {
+    let x = if x < lo { lo } else { x };
+    if x > hi {
+        hi
+    } else {
+        x
+    }
+}
+
+/// `x.round()` for 0 < x < 2⁵¹, bit for bit, in five arithmetic operations with no branch
+/// and no conversion: r = (x + 2⁵²) − 2⁵² is x rounded to the nearest integer with ties to
+/// even (exact: in [2⁵², 2⁵³) the spacing of doubles is 1), d = x − r is exact, and a tie
+/// rounded down (d = ½) is moved up by one, which makes every tie round away from zero.
+/// Outside 0 < x < 2⁵¹ the result is not `x.round()`: the caller checks the range.
+#[inline(always)]
+fn round_half_away_positive(x: f64) -> f64 {
+    const TWO52: f64 = 4_503_599_627_370_496.0;
+    let r = (x + TWO52) - TWO52;
+    r + if x - r == 0.5 { 1.0 } else { 0.0 }
 }
 
 /// `x.round()` (half away from zero), bit for bit, without the libm call on the usual
@@ -531,6 +607,119 @@ mod tests {
             assert_eq!(round_half_away(x).to_bits(), x.round().to_bits(), "{x}");
         }
         assert!(round_half_away(f64::NAN).is_nan());
+    }
+
+    #[test]
+    fn round_half_away_positive_is_round_in_its_range() {
+        let mut cases = vec![
+            f64::MIN_POSITIVE,
+            1e-300,
+            0.5,
+            1.5,
+            2.5,
+            4094.5,
+            4095.5,
+            0.49999999999999994,
+            0.5000000000000001,
+            4095.4999999999995,
+            1_125_899_906_842_623.5,
+            2_251_799_813_685_247.5,
+            2_251_799_813_685_247.0,
+        ];
+        cases.extend((1..40_000).map(|k| k as f64 * 0.1234567 + 1e-9));
+        cases.extend((1..10_000).map(|k| k as f64 * 0.5));
+        for x in cases {
+            assert_eq!(
+                round_half_away_positive(x).to_bits(),
+                x.round().to_bits(),
+                "{x}"
+            );
+        }
+    }
+
+    #[test]
+    fn convert_block_is_convert_bit_for_bit() {
+        use crate::model::params::{derive, Convention};
+        let p = derive(
+            &crate::spec::catalog::get("adxl335").unwrap().unwrap(),
+            Convention::Datasheet,
+        );
+        // Past both ends of the swing and the ADC range, zero of both signs, fractions.
+        let xs: Vec<f64> = (0..4001)
+            .map(|k| (k as f64 - 2000.0) * 0.0237)
+            .chain([-0.0, 0.0, 1e300, -1e300])
+            .collect();
+        let stages = [
+            Stage::Acceleration,
+            Stage::Volts { supply_v: 3.0 },
+            Stage::Counts {
+                supply_v: 3.0,
+                adc: Adc {
+                    bits: 12,
+                    vref_v: 3.0,
+                },
+            },
+            Stage::Counts {
+                supply_v: 3.6,
+                adc: Adc {
+                    bits: 10,
+                    vref_v: 2.0,
+                },
+            },
+        ];
+        for st in stages {
+            let stage = OutputStage::new(&p, st).unwrap();
+            let mut block: Vec<[f64; 3]> = xs.iter().map(|&x| [x, -x, 0.5 * x]).collect();
+            let want: Vec<[f64; 3]> = block
+                .iter()
+                .map(|s| [0, 1, 2].map(|i| stage.convert(i, s[i])))
+                .collect();
+            stage.convert_block(&mut block);
+            for (a, b) in block.iter().zip(&want) {
+                assert_eq!(a.map(f64::to_bits), b.map(f64::to_bits), "{st:?}");
+            }
+        }
+        // Register codes of a digital part, past both ends of the register.
+        let d = derive(
+            &crate::spec::catalog::get("adxl345").unwrap().unwrap(),
+            Convention::Datasheet,
+        );
+        let stage = OutputStage::new(&d, Stage::Codes).unwrap();
+        let mut block: Vec<[f64; 3]> = xs.iter().map(|&x| [40.0 * x, -x, 0.5 * x]).collect();
+        let want: Vec<[f64; 3]> = block
+            .iter()
+            .map(|s| [0, 1, 2].map(|i| stage.convert(i, s[i])))
+            .collect();
+        stage.convert_block(&mut block);
+        for (a, b) in block.iter().zip(&want) {
+            assert_eq!(a.map(f64::to_bits), b.map(f64::to_bits), "codes");
+        }
+    }
+
+    #[test]
+    fn clamp_fast_is_max_min() {
+        let xs = [
+            -5.0,
+            -1.0,
+            -0.0,
+            0.0,
+            0.5,
+            1.0,
+            7.0,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        ];
+        for (lo, hi) in [
+            (-1.0, 1.0),
+            (0.0, 4095.0),
+            (f64::NEG_INFINITY, f64::INFINITY),
+        ] {
+            for x in xs {
+                let y = clamp_fast(x, lo, hi);
+                assert_eq!(y.to_bits(), x.clamp(lo, hi).to_bits(), "{x} {lo} {hi}");
+                assert_eq!(y, x.max(lo).min(hi), "{x} {lo} {hi}");
+            }
+        }
     }
 
     #[test]

@@ -214,10 +214,11 @@ fn allan_command(
         name.replace(|c: char| !c.is_ascii_alphanumeric() && c != '-', "_")
     );
     format!(
-        "accelsim simulate {} --instance seed:{seed} --seed {seed} --tolerance {} --rate {rate_hz}Hz \
+        "accelsim simulate {} --instance seed:{seed} --seed {seed} --tolerance {} --missing {} --rate {rate_hz}Hz \
          --duration {} --site {} --orientation {} --temperature {temp_c}degC -o {csv}\naccelsim allan {csv}",
         sh(part_arg),
         sh(&req.tolerance),
+        sh(&req.missing),
         sh(&req.allan_duration),
         sh(&req.site),
         sh(&req.orientation),

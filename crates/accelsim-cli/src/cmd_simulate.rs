@@ -71,6 +71,10 @@ pub struct Args {
     /// How a seeded instance reads a bound: normal (bound = 3σ) or uniform.
     #[arg(long, default_value = "normal", value_parser = crate::args::tolerance)]
     tolerance: Tolerance,
+    /// Figures the spec lacks (or gives as typical only): zero (perfect there) or
+    /// conservative (the class figure, docs/MODEL.md), as montecarlo and compare.
+    #[arg(long, default_value = "zero", value_parser = crate::args::missing)]
+    missing: accelsim::model::params::MissingPolicy,
     /// Coefficient convention: datasheet or paper.
     #[arg(long, default_value = "datasheet", value_parser = crate::args::convention)]
     convention: Convention,
@@ -273,6 +277,10 @@ pub fn run(a: Args) -> Result<()> {
     }
     if let Some(aa) = &a.anti_alias {
         params.anti_alias = Some(crate::args::anti_alias(aa, &spec)?);
+    }
+    let lacks = params.apply_missing(a.missing);
+    if let Some(note) = crate::args::missing_note(&spec.name, a.missing, &lacks) {
+        eprintln!("{note}");
     }
     apply_overrides(&a, &mut params)?;
     let part = Part::new(&params, which);

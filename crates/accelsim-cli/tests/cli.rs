@@ -819,6 +819,36 @@ fn simulate_no_noise_reads_exactly_local_gravity_and_follows_orientation() {
 }
 
 #[test]
+fn simulate_missing_conservative_gives_an_absent_bias_its_class_figure() {
+    // The LSM6DSO's stored datasheet gives no zero-g bias bound: at the worst instance,
+    // `--missing zero` leaves x at 0 g (level, noise off); `conservative` takes the digital
+    // class figure, 150 mg (docs/MODEL.md), so x reads at least that (scaled by 1 + ΔK/K).
+    let run = |missing: &str| {
+        let o = run(&[
+            "simulate",
+            "LSM6DSO",
+            "--duration",
+            "0.1s",
+            "--no-noise",
+            "--instance",
+            "worst",
+            "--missing",
+            missing,
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        (parse_csv(&stdout(&o)), stderr(&o))
+    };
+    let (zero, note_zero) = run("zero");
+    let (cons, note_cons) = run("conservative");
+    assert!(note_zero.contains("taken as perfect"), "{note_zero}");
+    assert!(note_cons.contains("the class figure"), "{note_cons}");
+    for (z, c) in zero.rows.iter().zip(&cons.rows) {
+        assert!(z[1].abs() < 1e-3, "x with --missing zero: {} g", z[1]);
+        assert!(c[1] > 0.15, "x with --missing conservative: {} g", c[1]);
+    }
+}
+
+#[test]
 fn simulate_single_axis_part_has_one_column() {
     let csv = parse_csv(&ok(&[
         "simulate",

@@ -4,16 +4,21 @@
 It computes what `accelsim simulate ADXL335 --instance worst --stage counts --supply 3V
 --vref 3V --adc-bits 12 --bias-instability 40ug --instability-band 1s..1000s
 --random-walk 3ug*rtHz --temperature ramp:25degC..85degC/3600s` computes (docs/MODEL.md,
-crates/accelsim/src/{sim,noise,chain,model}.rs), statistically, not bit for bit (numpy's
-PCG64 streams are not accelsim's Xoshiro256++ streams):
+crates/accelsim/src/signal/{sim,noise,chain}.rs, model/{params,part}.rs). With noise off
+(--no-noise; accelsim --no-noise --no-slow-noise) it gives accelsim's counts sample for
+sample: the coefficients, ΔT, the model, the filter recursion and the ADC rounding are
+computed with the library's values and order of operations. With noise on the outputs
+agree statistically, not bit for bit (numpy's PCG64 streams are not accelsim's
+Xoshiro256++ streams):
 
-    u = f + C·f + n∘f∘f + B + b_T·(T − 25 °C) + b_slow(t)
-    x = (1 + ΔK/K + s_T·(T − 25 °C)) ∘ u
+    ΔT_k = T_start + (ΔT/Δt_ramp)·(k·Δt) − 25 °C
+    u = f + C·f + n∘f∘f + B + (b_slow(t) + b_T·ΔT)
+    x = (1 + ΔK/K + s_T·ΔT) ∘ u
     z_n = a·z_{n−1} + (1 − a)·x_n + √(1 − a²)·σ_z·ε_n,  z_0 = x_0 + σ_z·ε_0
           (a = exp(−Δt/RC), σ_z = ν·(1 + ΔK/K)/√(4·RC): the white noise through the RC,
            exactly, as an AR(1) run by scipy.signal.lfilter)
     y = clip(z, ±3.6 g);  V = clip(1.5 V + 0.3 V/g·y, 0.1 V, 2.8 V)
-    counts = clip(rint(V/3 V·4095), 0, 4095)
+    counts = clip(round(V/3 V·4095), 0, 4095)   (round half away from zero, as chain.rs)
 
 b_slow = bias instability (11 Gauss–Markov terms, T_k = 0.1 s·3^k, k = 0…10, variances
 fitted to a flat 40 µg ADEV floor over 1…1000 s exactly as noise::InstabilityDesign does)
@@ -28,10 +33,12 @@ fitted to a flat 40 µg ADEV floor over 1…1000 s exactly as noise::Instability
              The interpolants are summed on the finest update grid and interpolated once
              per axis to the output rate (np.interp), which gives the same values.
 
-Worst instance as accelsim's `Part::new(Instance::Worst)` builds it: B = 0.5/0.5/1.0 g,
-ΔK/K = 0.1, N = 0.1° and k = 1 % on every off-diagonal, n = 2·0.3 %/3.6 g, b_T = 1 mg/°C,
-s_T = 0.01 %/°C, and the filter resistor at its +bound too (36.8 kΩ, not the 32 kΩ
-typical: accelsim's worst instance puts the ±15 % resistor tolerance at +15 %), C = 0.1 µF.
+Worst instance as accelsim's `Part::new(Instance::Worst)` builds it (worst_adxl335):
+B = 0.5/0.5/1.0 g, ΔK/K = 0.1, n = 2·0.3 %/3.6 g, s_T = 0.01 %/°C; off-diagonal C = N + k
+with N = 0.1° and k = 1 % minus [θ]× of the package rotation θ = 1°·(1, 1, 1)/√3 (so
+N_xy = N_yz = N_zx = 11.82 mrad, N_xz = N_yx = N_zy = −8.33 mrad); b_T solved so that the
+zero-g output drifts by exactly 1 mg/°C (b_T = (1 mg/°C − s_T·B)/(1 + ΔK/K) = 0.864/0.864/
+0.818 mg/°C); the filter resistor at its +bound (36.8 kΩ, not the 32 kΩ typical), C = 0.1 µF.
 Gravity: the paper's Kyiv value 9.810616844245171 m/s² (accelsim --site kyiv
 --gravity-model paper). Turn-on bias: the ADXL335 spec gives none, so 0 (as accelsim).
 
@@ -67,24 +74,62 @@ G_KYIV = 9.810616844245171  # accelsim's paper gravity formula at Kyiv, m/s²
 
 
 # --------------------------------------------------------------------------- the part
-def worst_adxl335(rc_r_ohm=36.8e3, rc_c_f=0.1e-6):
-    """Coefficients of accelsim's ADXL335 worst instance, SI."""
+# Unit factors as accelsim's spec parser applies them (value · factor, crates/accelsim/src/
+# spec/units.rs), so that every coefficient below has the library's bits.
+MV_PER_G = 1e-3 / G0  # "mV/g" → V/(m/s²)
+MG = 1e-3 * G0  # "mg" → m/s²
+UG = 1e-6 * G0  # "ug" → m/s²
+DEG = math.pi / 180.0  # "deg" → rad
+PCT = 1e-2  # "%", "%FS", "%/degC"
+
+
+def worst_adxl335():
+    """Coefficients of accelsim's ADXL335 worst instance, SI (model/params.rs, model/part.rs).
+
+    From the catalog figures (crates/accelsim/catalog/adxl335.toml), datasheet convention,
+    every error at +bound, in the library's order of operations:
+      K = 300 mV/g;  ΔK/K = max(330 − 300, 300 − 270)/300;  B = max(|V0 − V0_typ|)/K
+      N = 0.1° and k = 1 % on every off-diagonal, minus [θ]× of the package rotation
+          θ = 1°·(1, 1, 1)/√3 (all components at +1°, scaled to |θ| = 1°)
+      n = 2·0.3 %/3.6 g;  s_T = 0.01 %/°C
+      b_T = (D − s_T·B)/(1 + ΔK/K), D = 1 mg/°C: the zero-g tempco met at the output
+      τ_f = R·C with R at its +bound (32 kΩ + 4.8 kΩ = 36.8 kΩ), C = 0.1 µF
+    """
+    k_typ = 300 * MV_PER_G
+    dk = max(330 * MV_PER_G - k_typ, k_typ - 270 * MV_PER_G) / k_typ
+    v0_band = [(1.35, 1.5, 1.65), (1.35, 1.5, 1.65), (1.2, 1.5, 1.8)]
+    bias = np.array([max(hi - typ, typ - lo) / k_typ for lo, typ, hi in v0_band])
     rng_mps2 = 3.6 * G0
-    mis = math.radians(0.1)
-    off = np.ones((3, 3)) - np.eye(3)
+    scale_tc = 0.01 * PCT
+    drift = 1 * MG  # zero-g tempco bound, at the output
+    bias_tc = (drift - scale_tc * bias) / (1.0 + dk)
+    n = np.full((3, 3), 0.1 * DEG)
+    np.fill_diagonal(n, 0.0)
+    pkg = 1 * DEG
+    th = np.full(3, pkg)
+    norm = math.sqrt(th[0] * th[0] + th[1] * th[1] + th[2] * th[2])
+    if norm > pkg:
+        th *= pkg / norm
+    skew = np.array([[0.0, -th[2], th[1]], [th[2], 0.0, -th[0]], [-th[1], th[0], 0.0]])
+    n -= skew
+    k = np.full((3, 3), 1 * PCT)
+    np.fill_diagonal(k, 0.0)
+    r_typ, r_lo, r_hi = 32 * 1e3, 27.2 * 1e3, 36.8 * 1e3
+    r_worst = r_typ + max(r_hi - r_typ, r_typ - r_lo)
+    nl = 0.3 * PCT
     return dict(
-        coupling=off * (mis + 0.01),  # C = N + k
-        quadratic=np.full(3, 2.0 * 0.003 / rng_mps2),  # n = 2·NL/R
-        bias=np.array([0.5, 0.5, 1.0]) * G0,
-        scale=np.full(3, 1.1),  # 1 + ΔK/K
-        bias_tempco=np.full(3, 1e-3 * G0),  # m/s² per K
-        scale_tempco=np.full(3, 1e-4),  # per K
-        density=np.array([150e-6, 150e-6, 300e-6]) * G0,  # one-sided, m/s²/√Hz
+        coupling=n + k,  # C = N + k
+        quadratic=np.full(3, 2.0 * nl / rng_mps2),  # n = 2·NL/R
+        bias=bias,
+        scale=np.full(3, 1.0 + dk),  # 1 + ΔK/K
+        bias_tempco=bias_tc,  # m/s² per K
+        scale_tempco=np.full(3, scale_tc),  # per K
+        density=np.array([150 * UG, 150 * UG, 300 * UG]),  # one-sided, m/s²/√Hz
         range=np.full(3, rng_mps2),
-        tau_f=np.full(3, rc_r_ohm * rc_c_f),
-        zero_v=np.full(3, 1.5),  # at Vs = 3 V (ratiometric, reference supply 3 V)
-        sens_v=np.full(3, 0.3 / G0),  # V per m/s²
-        swing=(0.1, 2.8),
+        tau_f=np.full(3, r_worst * (0.1 * 1e-6)),
+        zero_v=np.full(3, 1.5 * 1.0),  # at Vs = 3 V (ratiometric, reference supply 3 V)
+        sens_v=np.full(3, k_typ * 1.0),  # V per m/s²
+        swing=(0.1 * 1.0, 2.8 * 1.0),
         t0_c=25.0,
     )
 
@@ -208,10 +253,14 @@ def simulate(n_total, rate_hz=1000.0, seed=0, chunk=1 << 18, slow="exact", noise
     dt = 1.0 / rate_hz
     rng = np.random.default_rng(seed)
     f = np.array([0.0, 0.0, gravity])  # still, level: specific force (0, 0, g)
-    # constant part of u for a still sensor (f does not change)
-    u0 = f + p["coupling"] @ f + p["quadratic"] * f * f + p["bias"]
+    # Constant part of u for a still sensor (f does not change), per axis in the library's
+    # order of operations (signal/sim.rs general_axis): ((f_i + Σ_j C_ij f_j) + n_i f_i²) + B_i
+    c = p["coupling"]
+    cf = c[:, 0] * f[0] + c[:, 1] * f[1] + c[:, 2] * f[2]
+    u0 = f + cf + p["quadratic"] * (f * f) + p["bias"]
     # filter
     a = np.exp(-dt / p["tau_f"])
+    one_minus_a = 1.0 - a
     nu = p["density"] * p["scale"] if noise else np.zeros(3)
     sigma_z = nu / np.sqrt(4.0 * p["tau_f"])
     q = np.sqrt(1.0 - a * a) * sigma_z
@@ -226,6 +275,7 @@ def simulate(n_total, rate_hz=1000.0, seed=0, chunk=1 << 18, slow="exact", noise
             slow_gen = [SlowMultirate(rng, sig, times, rw_g * G0, dt, n_total, white_var[i], axes=1)
                         for i in range(3)]
     t_start, t_end, t_len = ramp
+    ramp_rate = (t_end - t_start) / t_len
     max_count = float(2**adc_bits - 1)
     cpv = max_count / vref
     lo_v, hi_v = p["swing"]
@@ -237,23 +287,28 @@ def simulate(n_total, rate_hz=1000.0, seed=0, chunk=1 << 18, slow="exact", noise
         t = np.arange(start, start + m, dtype=np.float64) / rate_hz
         out[start:start + m, 0] = t
         if temperature:
-            temp = np.where(t >= t_len, t_end, t_start + (t_end - t_start) * (t / t_len))
-            d_t = (temp - p["t0_c"])[:, None]
-            u = u0 + p["bias_tempco"] * d_t
+            # ΔT as Temperature::fill_delta: T₀ + rate·(k·Δt) − T_ref, held after the ramp
+            tk = np.arange(start, start + m, dtype=np.float64) * dt
+            d_t = np.where(tk >= t_len, t_end - p["t0_c"],
+                           t_start + ramp_rate * tk - p["t0_c"])[:, None]
+            w = p["bias_tempco"] * d_t
             gain = p["scale"] + p["scale_tempco"] * d_t
         else:
-            u = np.broadcast_to(u0, (m, 3)).copy()
+            w = np.zeros((m, 3))
             gain = p["scale"]
+        # w = slow + b_T·ΔT (the white noise enters in the filter), then u = u0 + w
         if slow_gen is not None:
             if isinstance(slow_gen, list):
                 for i, g in enumerate(slow_gen):
-                    u[:, i] += g.chunk(m)[:, 0]
+                    w[:, i] += g.chunk(m)[:, 0]
             else:
-                u += slow_gen.chunk(m)
+                w += slow_gen.chunk(m)
+        u = w
+        u += u0
         x = u * gain
         # RC filter with its white noise, exactly: v_n = (1 − a)·x_n + q·ε_n, z = AR(1)(v)
         eps = rng.standard_normal((m, 3))
-        v = x * (1.0 - a) + eps * q
+        v = x * one_minus_a + eps * q
         if z_prev is None:
             v[0] = x[0] + sigma_z * eps[0]  # stationary start z_0 = x_0 + σ_z·ε_0
             zi = np.zeros(3)
@@ -268,8 +323,11 @@ def simulate(n_total, rate_hz=1000.0, seed=0, chunk=1 << 18, slow="exact", noise
         volts = p["zero_v"] + p["sens_v"] * z
         np.clip(volts, lo_v, hi_v, out=volts)
         volts *= cpv
-        np.rint(volts, out=volts)
-        np.clip(volts, 0.0, max_count, out=out[start:start + m, 1:])
+        # round half away from zero (positive here), as chain.rs: rint rounds half to even
+        r = np.rint(volts)
+        volts -= r
+        r += volts == 0.5
+        np.clip(r, 0.0, max_count, out=out[start:start + m, 1:])
     return out
 
 

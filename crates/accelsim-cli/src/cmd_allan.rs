@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use accelsim::analysis::allan::{analyse_with, factors_for_taus, FitOptions, DEFAULT_CONFIDENCE};
+use accelsim::analysis::allan::{analyse_owned, factors_for_taus, FitOptions, DEFAULT_CONFIDENCE};
 use accelsim::analysis::allan_report::{AllanColumn, AllanReport};
 use accelsim::spec::units::Dimension;
 use anyhow::{anyhow, Result};
@@ -70,7 +70,7 @@ pub fn run(a: Args) -> Result<()> {
         .iter()
         .map(|t| quantity(t, Dimension::Time, "s", "--taus"))
         .collect::<Result<_>>()?;
-    let rec = crate::args::read_recording(&a.file, &options, "choose with --column NAME[,NAME…]")?;
+    let mut rec = crate::args::read_recording(&a.file, &options, "choose with --column NAME[,NAME…]")?;
     let factors = if taus.is_empty() {
         None
     } else {
@@ -79,10 +79,12 @@ pub fn run(a: Args) -> Result<()> {
                 .map_err(|e| anyhow!("{}: --taus: {e}", rec.path))?,
         )
     };
+    let samples = rec.len();
     let mut columns = Vec::new();
-    for ch in &rec.channels {
-        let analysis = analyse_with(
-            &ch.samples_mps2,
+    // Each column is handed over, so its cumulative sum is computed in its own buffer.
+    for ch in std::mem::take(&mut rec.channels) {
+        let analysis = analyse_owned(
+            ch.samples_mps2,
             rec.rate_hz,
             factors.as_deref(),
             a.confidence,
@@ -96,7 +98,7 @@ pub fn run(a: Args) -> Result<()> {
     }
     let report = AllanReport {
         path: rec.path.clone(),
-        samples: rec.len(),
+        samples,
         rate_hz: rec.rate_hz,
         rate_source: rec.rate_source.clone(),
         unit_note: rec.unit_note.clone(),

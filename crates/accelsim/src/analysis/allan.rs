@@ -261,6 +261,22 @@ const CS_BLOCK: usize = 4096;
 pub fn cumulative_sum(y: &[f64]) -> Vec<f64> {
     let n = y.len();
     let blocks: Vec<&[f64]> = y.chunks(CS_BLOCK).collect();
+    let (mean, bases) = cs_bases(&blocks, n);
+    let mut out = vec![0.0; n + 1];
+    let mut pieces: Vec<&mut [f64]> = out[1..].chunks_mut(CS_BLOCK).collect();
+    par_for_each(&mut pieces, n, |i, piece| {
+        let (hi, lo) = bases[i];
+        let mut p = 0.0;
+        for (o, &v) in piece.iter_mut().zip(blocks[i]) {
+            p += v - mean;
+            *o = hi + (lo + p);
+        }
+    });
+    out
+}
+
+/// The mean ȳ and each block's compensated base (hi, lo) of [`cumulative_sum`].
+fn cs_bases(blocks: &[&[f64]], n: usize) -> (f64, Vec<(f64, f64)>) {
     let mut raw = vec![0.0; blocks.len()];
     par_for_each(&mut raw, n, |i, o| *o = lane_sum(blocks[i], 0.0));
     let mean = {
@@ -278,17 +294,41 @@ pub fn cumulative_sum(y: &[f64]) -> Vec<f64> {
         c = (u - s) - t;
         s = u;
     }
-    let mut out = vec![0.0; n + 1];
-    let mut pieces: Vec<&mut [f64]> = out[1..].chunks_mut(CS_BLOCK).collect();
+    (mean, bases)
+}
+
+/// [`cumulative_sum`] computed over the samples' own buffer: on return `y` holds
+/// S₀ … S_M (length M + 1) and no longer the samples. Bit-identical to
+/// [`cumulative_sum`] (the same operations in the same order), without a second
+/// M-sample buffer.
+pub fn cumulative_sum_in_place(y: &mut Vec<f64>) {
+    let n = y.len();
+    let (mean, bases) = {
+        let blocks: Vec<&[f64]> = y.chunks(CS_BLOCK).collect();
+        cs_bases(&blocks, n)
+    };
+    // Block i reads y[iB .. iB+B) and writes S at [iB+1 ..= iB+B]: each value is read
+    // before its slot is written, and the one slot shared with the next block (its first
+    // sample) is saved beforehand.
+    let firsts: Vec<f64> = y.iter().step_by(CS_BLOCK).copied().collect();
+    y.reserve_exact(1);
+    y.push(0.0);
+    y[0] = 0.0;
+    let mut pieces: Vec<&mut [f64]> = y[1..].chunks_mut(CS_BLOCK).collect();
     par_for_each(&mut pieces, n, |i, piece| {
         let (hi, lo) = bases[i];
         let mut p = 0.0;
-        for (o, &v) in piece.iter_mut().zip(blocks[i]) {
+        let mut v = firsts[i];
+        let last = piece.len() - 1;
+        for (j, o) in piece.iter_mut().enumerate() {
+            // *o holds sample iB + j + 1 (the next one) until written, except the last slot
+            // of the record's final piece, which is the pushed placeholder.
+            let next = if j < last { *o } else { 0.0 };
             p += v - mean;
             *o = hi + (lo + p);
+            v = next;
         }
     });
-    out
 }
 
 /// Terms per summation block; blocks are summed in order, so results do not depend on
@@ -457,8 +497,31 @@ pub fn overlapping_adev(
     check_rate(rate_hz)?;
     check_samples(y)?;
     let s = cumulative_sum(y);
-    let vars = oavar_many(&s, factors);
-    drop(s);
+    adev_from_cumsum(&s, rate_hz, factors)
+}
+
+/// [`overlapping_adev`] of samples given by value: the cumulative sum replaces them in
+/// their own buffer ([`cumulative_sum_in_place`]), so the record is held once.
+/// Bit-identical to [`overlapping_adev`].
+pub fn overlapping_adev_owned(
+    mut y: Vec<f64>,
+    rate_hz: f64,
+    factors: &[usize],
+) -> Result<Vec<(usize, f64, f64, usize)>, AllanError> {
+    check_rate(rate_hz)?;
+    check_samples(&y)?;
+    cumulative_sum_in_place(&mut y);
+    adev_from_cumsum(&y, rate_hz, factors)
+}
+
+/// ADEV points from a cumulative sum `s` of M + 1 values (see [`overlapping_adev`]).
+fn adev_from_cumsum(
+    s: &[f64],
+    rate_hz: f64,
+    factors: &[usize],
+) -> Result<Vec<(usize, f64, f64, usize)>, AllanError> {
+    let samples = s.len() - 1;
+    let vars = oavar_many(s, factors);
     factors
         .iter()
         .zip(vars)
@@ -472,8 +535,8 @@ pub fn overlapping_adev(
                 } else {
                     AllanError::TauTooLong {
                         tau_s: m as f64 / rate_hz,
-                        max_s: (y.len() / 2) as f64 / rate_hz,
-                        samples: y.len(),
+                        max_s: (samples / 2) as f64 / rate_hz,
+                        samples,
                         rate_hz,
                     }
                 }
@@ -627,22 +690,57 @@ pub fn analyse_with(
     confidence: f64,
     options: &FitOptions,
 ) -> Result<Analysis, AllanError> {
-    if !(confidence > 0.0 && confidence < 1.0) {
-        return Err(AllanError::Confidence(confidence));
-    }
+    check_confidence(confidence)?;
     check_samples(y)?;
-    let octaves;
-    let factors = match factors {
-        Some([]) => return Err(AllanError::NoTaus),
-        Some(f) => f,
-        None => {
-            octaves = octave_factors(y.len());
-            &octaves
-        }
-    };
-    let est = overlapping_adev(y, rate_hz, factors)?;
+    let factors = analysis_factors(factors, y.len())?;
+    let est = overlapping_adev(y, rate_hz, &factors)?;
+    finish_analysis(y.len(), rate_hz, &est, confidence, options)
+}
+
+/// [`analyse_with`] of samples given by value: the cumulative sum is computed in their
+/// buffer ([`overlapping_adev_owned`]), so a record of M samples needs 8·M bytes, not
+/// twice that. Bit-identical to [`analyse_with`].
+pub fn analyse_owned(
+    y: Vec<f64>,
+    rate_hz: f64,
+    factors: Option<&[usize]>,
+    confidence: f64,
+    options: &FitOptions,
+) -> Result<Analysis, AllanError> {
+    check_confidence(confidence)?;
+    check_samples(&y)?;
     let samples = y.len();
-    let fit = fit_noise_with(y, rate_hz, &est, options);
+    let factors = analysis_factors(factors, samples)?;
+    let est = overlapping_adev_owned(y, rate_hz, &factors)?;
+    finish_analysis(samples, rate_hz, &est, confidence, options)
+}
+
+fn check_confidence(confidence: f64) -> Result<(), AllanError> {
+    if confidence > 0.0 && confidence < 1.0 {
+        Ok(())
+    } else {
+        Err(AllanError::Confidence(confidence))
+    }
+}
+
+/// The factors to analyse (None → octaves).
+fn analysis_factors(factors: Option<&[usize]>, samples: usize) -> Result<Vec<usize>, AllanError> {
+    match factors {
+        Some([]) => Err(AllanError::NoTaus),
+        Some(f) => Ok(f.to_vec()),
+        None => Ok(octave_factors(samples)),
+    }
+}
+
+/// Fit, EDF and confidence intervals of the ADEV points `est` of a `samples`-long record.
+fn finish_analysis(
+    samples: usize,
+    rate_hz: f64,
+    est: &[(usize, f64, f64, usize)],
+    confidence: f64,
+    options: &FitOptions,
+) -> Result<Analysis, AllanError> {
+    let fit = fit_noise_samples(samples, rate_hz, est, options);
     let lo_q = (1.0 - confidence) / 2.0;
     let hi_q = (1.0 + confidence) / 2.0;
     let points = est
@@ -857,7 +955,16 @@ pub fn fit_noise_with(
     est: &[(usize, f64, f64, usize)],
     options: &FitOptions,
 ) -> Option<NoiseFit> {
-    let samples = y.len();
+    fit_noise_samples(y.len(), rate_hz, est, options)
+}
+
+/// [`fit_noise_with`] given the record's length (the fit needs no sample values).
+fn fit_noise_samples(
+    samples: usize,
+    rate_hz: f64,
+    est: &[(usize, f64, f64, usize)],
+    options: &FitOptions,
+) -> Option<NoiseFit> {
     let all = positive(est);
     if all.is_empty() {
         return None;
@@ -877,7 +984,6 @@ pub fn fit_noise_with(
     };
     let mut fit = assemble(pts, samples, &f, boot.as_ref(), i0, bandwidth);
     fit.excluded_short = i0;
-    let _ = y;
     Some(fit)
 }
 
@@ -944,8 +1050,8 @@ fn bootstrap(
                     *v += w;
                 }
             }
-            let cs = cumulative_sum(&y);
-            let vars = oavar_many(&cs, &factors);
+            cumulative_sum_in_place(&mut y);
+            let vars = oavar_many(&y, &factors);
             let rp: Vec<(usize, f64, f64)> = pts
                 .iter()
                 .zip(vars)
@@ -1456,6 +1562,24 @@ mod tests {
         let want = (1.5 * (n - 1.0) - 2.0 * (n - 2.0) / n) * 4.0 / 9.0;
         assert_eq!(edf(NoiseType::WhiteFm, m, 1), want);
         assert_eq!(edf(NoiseType::RandomWalkFm, 2, 1), 1.0);
+    }
+
+    #[test]
+    fn cumulative_sum_in_place_is_bit_identical() {
+        // Lengths around the block size, and one long enough for the parallel path.
+        for &n in &[2usize, 7, CS_BLOCK - 1, CS_BLOCK, CS_BLOCK + 1, 3 * CS_BLOCK + 5, (1 << 20) + 3] {
+            let y: Vec<f64> = (0..n)
+                .map(|i| ((i as f64) * 0.618_033_988_75).fract() * 3.0 - 1.2 + 1e-3 * i as f64)
+                .collect();
+            let copy = cumulative_sum(&y);
+            let mut own = y.clone();
+            cumulative_sum_in_place(&mut own);
+            assert_eq!(own.len(), n + 1);
+            assert!(
+                copy.iter().zip(&own).all(|(a, b)| a.to_bits() == b.to_bits()),
+                "n = {n}"
+            );
+        }
     }
 
     #[test]

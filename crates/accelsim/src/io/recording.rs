@@ -1090,19 +1090,29 @@ fn rate_from_time(t: &Table, col: usize, path: &str) -> Result<(f64, String), Re
             });
         }
     }
-    let mut dts: Vec<f64> = ts.windows(2).map(|w| (w[1] - w[0]) * s).collect();
-    let mid = dts.len() / 2;
-    let median = *dts.select_nth_unstable_by(mid, f64::total_cmp).1;
-    for k in 1..n {
-        let dt = (ts[k] - ts[k - 1]) * s;
-        if !(dt >= 0.5 * median && dt <= 1.5 * median) {
-            return Err(RecordingError::NonUniform {
-                path: path.to_string(),
-                at: at(k),
-                column: name.clone(),
-                dt,
-                median,
-            });
+    // Every step within 0.5 … 1.5 × the median. When the largest step is at most 1.5 × the
+    // smallest, that holds whatever the median (min ≤ median ≤ max), so one pass without a
+    // copy of the steps decides; otherwise the median is found and each step checked.
+    let (lo, hi) = ts.windows(2).fold((f64::INFINITY, 0.0f64), |(lo, hi), w| {
+        let dt = (w[1] - w[0]) * s;
+        (lo.min(dt), hi.max(dt))
+    });
+    if hi > 1.5 * lo {
+        let mut dts: Vec<f64> = ts.windows(2).map(|w| (w[1] - w[0]) * s).collect();
+        let mid = dts.len() / 2;
+        let median = *dts.select_nth_unstable_by(mid, f64::total_cmp).1;
+        drop(dts);
+        for k in 1..n {
+            let dt = (ts[k] - ts[k - 1]) * s;
+            if !(dt >= 0.5 * median && dt <= 1.5 * median) {
+                return Err(RecordingError::NonUniform {
+                    path: path.to_string(),
+                    at: at(k),
+                    column: name.clone(),
+                    dt,
+                    median,
+                });
+            }
         }
     }
     let mut rate = (n - 1) as f64 / ((ts[n - 1] - ts[0]) * s);

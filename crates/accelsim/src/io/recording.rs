@@ -387,6 +387,57 @@ struct Table {
     /// Line (CSV) or row (NPY) of each sample.
     lines: Lines,
     row_word: &'static str,
+    /// A time column checked while streaming instead of kept (NPY): its column and summary.
+    time_summary: Option<(usize, TimeSummary)>,
+}
+
+/// A time column seen once, in order, without keeping it: first and last value, and
+/// whether every step is increasing, finite (after the unit scale) and within 1.5 × the
+/// smallest step (then within 0.5 … 1.5 × the median whatever the median; see
+/// [`rate_from_time`]). When not `ok`, the column is read again and checked in full.
+#[derive(Debug, Clone, Copy)]
+struct TimeSummary {
+    scale: f64,
+    first: f64,
+    last: f64,
+    rows: usize,
+    lo: f64,
+    hi: f64,
+    increasing: bool,
+}
+
+impl TimeSummary {
+    fn new(scale: f64) -> TimeSummary {
+        TimeSummary {
+            scale,
+            first: 0.0,
+            last: 0.0,
+            rows: 0,
+            lo: f64::INFINITY,
+            hi: 0.0,
+            increasing: true,
+        }
+    }
+
+    fn push(&mut self, t: f64) {
+        if self.rows == 0 {
+            self.first = t;
+        } else {
+            let dt = (t - self.last) * self.scale;
+            self.increasing &= t > self.last && dt.is_finite();
+            self.lo = self.lo.min(dt);
+            self.hi = self.hi.max(dt);
+        }
+        self.last = t;
+        self.rows += 1;
+    }
+
+    /// Every check of [`rate_from_time`] passes without the median.
+    fn ok(&self) -> bool {
+        self.increasing
+            && ((self.last - self.first) * self.scale).is_finite()
+            && !(self.hi > 1.5 * self.lo)
+    }
 }
 
 /// Where each sample is in the file.
@@ -627,6 +678,7 @@ fn parse_csv<R: Read>(
         values,
         lines: Lines::Listed(lines),
         row_word: "line",
+        time_summary: None,
     })
 }
 
@@ -653,6 +705,24 @@ fn csv_err(path: &str, e: csv::Error) -> RecordingError {
 /// be up to [`crate::files::NPY_RECORDING_LIMIT`]; the columns kept, at most
 /// [`crate::files::RECORDING_LIMIT`] bytes of values each.
 fn read_npy(path: &Path, name: &str, opts: &ReadOptions) -> Result<Table, RecordingError> {
+    // A time column only used for the rate is checked while streaming; if that check is
+    // not conclusive (or fails), the file is read again keeping the column, for the full
+    // check and its exact message.
+    let t = read_npy_pass(path, name, opts, true)?;
+    match t.time_summary {
+        Some((_, summary)) if !summary.ok() => read_npy_pass(path, name, opts, false),
+        _ => Ok(t),
+    }
+}
+
+/// One streaming pass over an NPY file; `stream_time`: summarise a time-only column
+/// ([`TimeSummary`]) instead of keeping it.
+fn read_npy_pass(
+    path: &Path,
+    name: &str,
+    opts: &ReadOptions,
+    stream_time: bool,
+) -> Result<Table, RecordingError> {
     let io_err = |source| RecordingError::Io {
         path: name.to_string(),
         source,
@@ -669,7 +739,7 @@ fn read_npy(path: &Path, name: &str, opts: &ReadOptions) -> Result<Table, Record
         head.extend_from_slice(&rest[..got]);
     }
     let (rows, cols) = npy_shape(&head, hlen, start, name)?;
-    let mut cols_read = NpyColumns::new(rows, cols, name, opts)?;
+    let mut cols_read = NpyColumns::new(rows, cols, name, opts, stream_time)?;
     // Whole rows at a time, 1 MiB or so per read.
     let mut buf = vec![0u8; 8 * cols * (1 + (1 << 17) / cols)];
     let mut pending = head.split_off(start + hlen);
@@ -802,6 +872,8 @@ struct NpyColumns {
     /// Rows seen so far.
     row: usize,
     values: Vec<Option<Vec<f64>>>,
+    /// A time-only column summarised instead of kept.
+    time: Option<(usize, TimeSummary)>,
 }
 
 impl NpyColumns {
@@ -810,10 +882,16 @@ impl NpyColumns {
         cols: usize,
         name: &str,
         opts: &ReadOptions,
+        stream_time: bool,
     ) -> Result<NpyColumns, RecordingError> {
         let columns: Vec<String> = (0..cols).map(|c| c.to_string()).collect();
         let (mut idx, time) = wanted(&columns, opts, name)?;
-        idx.extend(time);
+        let summarised = time
+            .filter(|t| stream_time && !idx.contains(t))
+            .map(|t| (t, TimeSummary::new(time_scale(&columns[t]))));
+        if summarised.is_none() {
+            idx.extend(time);
+        }
         let per_column = (rows as u64).saturating_mul(8);
         if per_column > crate::files::RECORDING_LIMIT {
             return Err(npy_error(
@@ -834,6 +912,7 @@ impl NpyColumns {
             name: name.to_string(),
             row: 0,
             values,
+            time: summarised,
         })
     }
 
@@ -856,6 +935,10 @@ impl NpyColumns {
                 }
                 if let Some(col) = self.values[c].as_mut() {
                     col.push(x);
+                } else if let Some((tc, summary)) = self.time.as_mut() {
+                    if *tc == c {
+                        summary.push(x);
+                    }
                 }
             }
         }
@@ -896,6 +979,7 @@ impl NpyColumns {
             values: self.values,
             lines: Lines::Rows(self.rows),
             row_word: "row",
+            time_summary: self.time,
         })
     }
 }
@@ -905,7 +989,7 @@ fn parse_npy(bytes: &[u8], name: &str, opts: &ReadOptions) -> Result<Table, Reco
     let (hlen, start) = npy_header_len(bytes, name)?;
     let (rows, cols) = npy_shape(bytes, hlen, start, name)?;
     let data = &bytes[start + hlen..];
-    let mut c = NpyColumns::new(rows, cols, name, opts)?;
+    let mut c = NpyColumns::new(rows, cols, name, opts, false)?;
     if data.len() != 8 * rows * cols {
         return Err(c.size_error(data.len()));
     }
@@ -1062,7 +1146,13 @@ fn rate_from_time(t: &Table, col: usize, path: &str) -> Result<(f64, String), Re
     let at = |k: usize| format!("{} {}", t.row_word, t.lines.get(k));
     let name = &t.columns[col];
     let s = time_scale(name);
-    let ts = t.values[col].as_ref().expect("parsed");
+    let ts = match (&t.values[col], &t.time_summary) {
+        (Some(ts), _) => ts,
+        (None, Some((c, summary))) if *c == col && summary.ok() => {
+            return rate_from_span(n, summary.first, summary.last, s, name, path);
+        }
+        _ => unreachable!("a time column is kept or summarised"),
+    };
     for k in 1..n {
         if ts[k] <= ts[k - 1] {
             return Err(RecordingError::TimeNotIncreasing {
@@ -1115,7 +1205,19 @@ fn rate_from_time(t: &Table, col: usize, path: &str) -> Result<(f64, String), Re
             }
         }
     }
-    let mut rate = (n - 1) as f64 / ((ts[n - 1] - ts[0]) * s);
+    rate_from_span(n, ts[0], ts[n - 1], s, name, path)
+}
+
+/// Rate (n − 1)/((t_last − t_first)·scale), rounded to whole Hz within 1 part in 10⁹.
+fn rate_from_span(
+    n: usize,
+    first: f64,
+    last: f64,
+    s: f64,
+    name: &str,
+    path: &str,
+) -> Result<(f64, String), RecordingError> {
+    let mut rate = (n - 1) as f64 / ((last - first) * s);
     if (rate - rate.round()).abs() < 1e-9 * rate {
         rate = rate.round();
     }

@@ -70,7 +70,8 @@ pub fn run(a: Args) -> Result<()> {
         .iter()
         .map(|t| quantity(t, Dimension::Time, "s", "--taus"))
         .collect::<Result<_>>()?;
-    let mut rec = crate::args::read_recording(&a.file, &options, "choose with --column NAME[,NAME…]")?;
+    let mut rec =
+        crate::args::read_recording(&a.file, &options, "choose with --column NAME[,NAME…]")?;
     let factors = if taus.is_empty() {
         None
     } else {

@@ -1567,7 +1567,15 @@ mod tests {
     #[test]
     fn cumulative_sum_in_place_is_bit_identical() {
         // Lengths around the block size, and one long enough for the parallel path.
-        for &n in &[2usize, 7, CS_BLOCK - 1, CS_BLOCK, CS_BLOCK + 1, 3 * CS_BLOCK + 5, (1 << 20) + 3] {
+        for &n in &[
+            2usize,
+            7,
+            CS_BLOCK - 1,
+            CS_BLOCK,
+            CS_BLOCK + 1,
+            3 * CS_BLOCK + 5,
+            (1 << 20) + 3,
+        ] {
             let y: Vec<f64> = (0..n)
                 .map(|i| ((i as f64) * 0.618_033_988_75).fract() * 3.0 - 1.2 + 1e-3 * i as f64)
                 .collect();
@@ -1576,7 +1584,9 @@ mod tests {
             cumulative_sum_in_place(&mut own);
             assert_eq!(own.len(), n + 1);
             assert!(
-                copy.iter().zip(&own).all(|(a, b)| a.to_bits() == b.to_bits()),
+                copy.iter()
+                    .zip(&own)
+                    .all(|(a, b)| a.to_bits() == b.to_bits()),
                 "n = {n}"
             );
         }

@@ -1375,6 +1375,69 @@ mod tests {
     }
 
     #[test]
+    fn npy_time_column_checked_while_streaming_as_in_full() {
+        // A file's time-only column is summarised while streaming (and read again when the
+        // summary cannot decide); in memory it is kept and checked in full. Both must give
+        // the same rate or the same error.
+        let rows = 200_000usize;
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("t.npy");
+        let opts = ReadOptions {
+            columns: vec!["1".into()],
+            rate: RateSpec::TimeColumn("0".into()),
+            unit: ColumnUnit::Mps2,
+        };
+        // Step k (from row k − 1 to row k) of each case, s.
+        let cases: [(&str, fn(usize) -> f64); 5] = [
+            ("uniform", |_| 1e-3),
+            // Within 0.5 … 1.5 × the median but max > 1.5 × min: the full check decides.
+            ("jitter", |k| {
+                if k % 1000 == 7 {
+                    0.7e-3
+                } else if k % 1000 == 9 {
+                    1.4e-3
+                } else {
+                    1e-3
+                }
+            }),
+            ("gap", |k| if k == 150_001 { 2.5e-3 } else { 1e-3 }),
+            ("backwards", |k| if k == 99_999 { -1e-3 } else { 1e-3 }),
+            ("duplicate", |k| if k == 123_456 { 0.0 } else { 1e-3 }),
+        ];
+        for (what, step) in cases {
+            let mut b = Vec::new();
+            crate::io::output::write_npy_header(&mut b, rows as u64, 2).unwrap();
+            let mut t = 5.0;
+            for r in 0..rows {
+                if r > 0 {
+                    t += step(r);
+                }
+                for v in [t, (r % 17) as f64] {
+                    b.extend_from_slice(&v.to_le_bytes());
+                }
+            }
+            std::fs::write(&path, &b).unwrap();
+            let streamed = read(&path, &opts)
+                .map_err(|e| e.to_string().replace(path.to_str().unwrap(), "t.npy"));
+            let full = read_bytes(&b, "t.npy", &opts).map_err(|e| e.to_string());
+            match (&streamed, &full) {
+                (Ok(a), Ok(f)) => {
+                    assert_eq!(a.rate_hz.to_bits(), f.rate_hz.to_bits(), "{what}");
+                    assert_eq!(a.channels, f.channels, "{what}");
+                }
+                _ => assert_eq!(streamed.clone().err(), full.clone().err(), "{what}"),
+            }
+            let ok = matches!(what, "uniform" | "jitter");
+            assert_eq!(
+                streamed.is_ok(),
+                ok,
+                "{what}: {:?}",
+                streamed.as_ref().err()
+            );
+        }
+    }
+
+    #[test]
     fn npy_without_columns_is_an_error_not_a_panic() {
         let h = "{'descr': '<f8', 'fortran_order': False, 'shape': (10, 0), }";
         let mut b = b"\x93NUMPY\x01\x00".to_vec();

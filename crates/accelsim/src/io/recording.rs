@@ -436,7 +436,7 @@ impl TimeSummary {
     fn ok(&self) -> bool {
         self.increasing
             && ((self.last - self.first) * self.scale).is_finite()
-            && !(self.hi > 1.5 * self.lo)
+            && self.hi <= 1.5 * self.lo
     }
 }
 
@@ -1388,7 +1388,8 @@ mod tests {
             unit: ColumnUnit::Mps2,
         };
         // Step k (from row k − 1 to row k) of each case, s.
-        let cases: [(&str, fn(usize) -> f64); 5] = [
+        type Step = fn(usize) -> f64;
+        let cases: [(&str, Step); 5] = [
             ("uniform", |_| 1e-3),
             // Within 0.5 … 1.5 × the median but max > 1.5 × min: the full check decides.
             ("jitter", |k| {

@@ -922,6 +922,31 @@ impl NpyColumns {
         if self.row + n > self.rows {
             return Err(self.size_error(8 * (self.row + n) * self.cols));
         }
+        // Fast path: every value finite (exponent bits not all set), then each kept column
+        // gathered in one loop; otherwise the loop below finds the first bad value.
+        const EXP: u64 = 0x7ff0_0000_0000_0000;
+        let data = &data[..8 * self.cols * n];
+        let bad = data.chunks_exact(8).fold(false, |bad, v| {
+            bad | (u64::from_le_bytes(v.try_into().expect("8 bytes")) & EXP == EXP)
+        });
+        if !bad {
+            let row_bytes = 8 * self.cols;
+            let value = |row: &[u8], c: usize| {
+                f64::from_le_bytes(row[8 * c..8 * c + 8].try_into().expect("8 bytes"))
+            };
+            for (c, col) in self.values.iter_mut().enumerate() {
+                if let Some(col) = col.as_mut() {
+                    col.extend(data.chunks_exact(row_bytes).map(|row| value(row, c)));
+                }
+            }
+            if let Some((tc, summary)) = self.time.as_mut() {
+                for row in data.chunks_exact(row_bytes) {
+                    summary.push(value(row, *tc));
+                }
+            }
+            self.row += n;
+            return Ok(());
+        }
         for (r, chunk) in data.chunks_exact(8 * self.cols).enumerate() {
             for (c, v) in chunk.chunks_exact(8).enumerate() {
                 let x = f64::from_le_bytes(v.try_into().expect("8 bytes"));

@@ -740,24 +740,49 @@ fn read_npy_pass(
     }
     let (rows, cols) = npy_shape(&head, hlen, start, name)?;
     let mut cols_read = NpyColumns::new(rows, cols, name, opts, stream_time)?;
-    // Whole rows at a time, 1 MiB or so per read.
-    let mut buf = vec![0u8; 8 * cols * (1 + (1 << 17) / cols)];
+    // Whole rows at a time, 1 MiB or so per read; a second thread reads the next part of
+    // the file while this one parses (reads of the same sizes as one thread would make:
+    // the rest of the first part after the header, then whole parts).
+    let size = 8 * cols * (1 + (1 << 17) / cols);
     let mut pending = head.split_off(start + hlen);
-    loop {
-        let have = pending.len();
-        buf[..have].copy_from_slice(&pending);
-        let got = read_full(&mut f, &mut buf[have..]).map_err(io_err)?;
-        let len = have + got;
-        let whole = len - len % (8 * cols);
-        cols_read.push(&buf[..whole])?;
-        pending = buf[whole..len].to_vec();
-        if got == 0 || len < buf.len() {
-            if !pending.is_empty() {
-                cols_read.push_tail(pending.len())?;
+    let first = size.saturating_sub(pending.len()).max(1);
+    std::thread::scope(|scope| {
+        let (tx, rx) = std::sync::mpsc::sync_channel::<std::io::Result<Vec<u8>>>(2);
+        scope.spawn(move || {
+            let mut want = first;
+            loop {
+                let mut part = Vec::with_capacity(want);
+                let r = (&mut f).take(want as u64).read_to_end(&mut part);
+                let more = matches!(r, Ok(got) if got == want);
+                if tx.send(r.map(|_| part)).is_err() || !more {
+                    break;
+                }
+                want = size;
             }
-            break;
+        });
+        for part in rx {
+            let part = part.map_err(io_err)?;
+            let got = part.len();
+            let data = if pending.is_empty() {
+                part
+            } else {
+                let mut d = std::mem::take(&mut pending);
+                d.extend_from_slice(&part);
+                d
+            };
+            let len = data.len();
+            let whole = len - len % (8 * cols);
+            cols_read.push(&data[..whole])?;
+            pending = data[whole..].to_vec();
+            if got == 0 || len < size {
+                break;
+            }
         }
-    }
+        if !pending.is_empty() {
+            cols_read.push_tail(pending.len())?;
+        }
+        Ok::<(), RecordingError>(())
+    })?;
     cols_read.finish()
 }
 

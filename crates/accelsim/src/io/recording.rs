@@ -387,6 +387,57 @@ struct Table {
     /// Line (CSV) or row (NPY) of each sample.
     lines: Lines,
     row_word: &'static str,
+    /// A time column checked while streaming instead of kept (NPY): its column and summary.
+    time_summary: Option<(usize, TimeSummary)>,
+}
+
+/// A time column seen once, in order, without keeping it: first and last value, and
+/// whether every step is increasing, finite (after the unit scale) and within 1.5 × the
+/// smallest step (then within 0.5 … 1.5 × the median whatever the median; see
+/// [`rate_from_time`]). When not `ok`, the column is read again and checked in full.
+#[derive(Debug, Clone, Copy)]
+struct TimeSummary {
+    scale: f64,
+    first: f64,
+    last: f64,
+    rows: usize,
+    lo: f64,
+    hi: f64,
+    increasing: bool,
+}
+
+impl TimeSummary {
+    fn new(scale: f64) -> TimeSummary {
+        TimeSummary {
+            scale,
+            first: 0.0,
+            last: 0.0,
+            rows: 0,
+            lo: f64::INFINITY,
+            hi: 0.0,
+            increasing: true,
+        }
+    }
+
+    fn push(&mut self, t: f64) {
+        if self.rows == 0 {
+            self.first = t;
+        } else {
+            let dt = (t - self.last) * self.scale;
+            self.increasing &= t > self.last && dt.is_finite();
+            self.lo = self.lo.min(dt);
+            self.hi = self.hi.max(dt);
+        }
+        self.last = t;
+        self.rows += 1;
+    }
+
+    /// Every check of [`rate_from_time`] passes without the median.
+    fn ok(&self) -> bool {
+        self.increasing
+            && ((self.last - self.first) * self.scale).is_finite()
+            && self.hi <= 1.5 * self.lo
+    }
 }
 
 /// Where each sample is in the file.
@@ -627,6 +678,7 @@ fn parse_csv<R: Read>(
         values,
         lines: Lines::Listed(lines),
         row_word: "line",
+        time_summary: None,
     })
 }
 
@@ -653,6 +705,24 @@ fn csv_err(path: &str, e: csv::Error) -> RecordingError {
 /// be up to [`crate::files::NPY_RECORDING_LIMIT`]; the columns kept, at most
 /// [`crate::files::RECORDING_LIMIT`] bytes of values each.
 fn read_npy(path: &Path, name: &str, opts: &ReadOptions) -> Result<Table, RecordingError> {
+    // A time column only used for the rate is checked while streaming; if that check is
+    // not conclusive (or fails), the file is read again keeping the column, for the full
+    // check and its exact message.
+    let t = read_npy_pass(path, name, opts, true)?;
+    match t.time_summary {
+        Some((_, summary)) if !summary.ok() => read_npy_pass(path, name, opts, false),
+        _ => Ok(t),
+    }
+}
+
+/// One streaming pass over an NPY file; `stream_time`: summarise a time-only column
+/// ([`TimeSummary`]) instead of keeping it.
+fn read_npy_pass(
+    path: &Path,
+    name: &str,
+    opts: &ReadOptions,
+    stream_time: bool,
+) -> Result<Table, RecordingError> {
     let io_err = |source| RecordingError::Io {
         path: name.to_string(),
         source,
@@ -669,25 +739,50 @@ fn read_npy(path: &Path, name: &str, opts: &ReadOptions) -> Result<Table, Record
         head.extend_from_slice(&rest[..got]);
     }
     let (rows, cols) = npy_shape(&head, hlen, start, name)?;
-    let mut cols_read = NpyColumns::new(rows, cols, name, opts)?;
-    // Whole rows at a time, 1 MiB or so per read.
-    let mut buf = vec![0u8; 8 * cols * (1 + (1 << 17) / cols)];
+    let mut cols_read = NpyColumns::new(rows, cols, name, opts, stream_time)?;
+    // Whole rows at a time, 1 MiB or so per read; a second thread reads the next part of
+    // the file while this one parses (reads of the same sizes as one thread would make:
+    // the rest of the first part after the header, then whole parts).
+    let size = 8 * cols * (1 + (1 << 17) / cols);
     let mut pending = head.split_off(start + hlen);
-    loop {
-        let have = pending.len();
-        buf[..have].copy_from_slice(&pending);
-        let got = read_full(&mut f, &mut buf[have..]).map_err(io_err)?;
-        let len = have + got;
-        let whole = len - len % (8 * cols);
-        cols_read.push(&buf[..whole])?;
-        pending = buf[whole..len].to_vec();
-        if got == 0 || len < buf.len() {
-            if !pending.is_empty() {
-                cols_read.push_tail(pending.len())?;
+    let first = size.saturating_sub(pending.len()).max(1);
+    std::thread::scope(|scope| {
+        let (tx, rx) = std::sync::mpsc::sync_channel::<std::io::Result<Vec<u8>>>(2);
+        scope.spawn(move || {
+            let mut want = first;
+            loop {
+                let mut part = Vec::with_capacity(want);
+                let r = (&mut f).take(want as u64).read_to_end(&mut part);
+                let more = matches!(r, Ok(got) if got == want);
+                if tx.send(r.map(|_| part)).is_err() || !more {
+                    break;
+                }
+                want = size;
             }
-            break;
+        });
+        for part in rx {
+            let part = part.map_err(io_err)?;
+            let got = part.len();
+            let data = if pending.is_empty() {
+                part
+            } else {
+                let mut d = std::mem::take(&mut pending);
+                d.extend_from_slice(&part);
+                d
+            };
+            let len = data.len();
+            let whole = len - len % (8 * cols);
+            cols_read.push(&data[..whole])?;
+            pending = data[whole..].to_vec();
+            if got == 0 || len < size {
+                break;
+            }
         }
-    }
+        if !pending.is_empty() {
+            cols_read.push_tail(pending.len())?;
+        }
+        Ok::<(), RecordingError>(())
+    })?;
     cols_read.finish()
 }
 
@@ -802,6 +897,8 @@ struct NpyColumns {
     /// Rows seen so far.
     row: usize,
     values: Vec<Option<Vec<f64>>>,
+    /// A time-only column summarised instead of kept.
+    time: Option<(usize, TimeSummary)>,
 }
 
 impl NpyColumns {
@@ -810,10 +907,16 @@ impl NpyColumns {
         cols: usize,
         name: &str,
         opts: &ReadOptions,
+        stream_time: bool,
     ) -> Result<NpyColumns, RecordingError> {
         let columns: Vec<String> = (0..cols).map(|c| c.to_string()).collect();
         let (mut idx, time) = wanted(&columns, opts, name)?;
-        idx.extend(time);
+        let summarised = time
+            .filter(|t| stream_time && !idx.contains(t))
+            .map(|t| (t, TimeSummary::new(time_scale(&columns[t]))));
+        if summarised.is_none() {
+            idx.extend(time);
+        }
         let per_column = (rows as u64).saturating_mul(8);
         if per_column > crate::files::RECORDING_LIMIT {
             return Err(npy_error(
@@ -834,6 +937,7 @@ impl NpyColumns {
             name: name.to_string(),
             row: 0,
             values,
+            time: summarised,
         })
     }
 
@@ -842,6 +946,31 @@ impl NpyColumns {
         let n = data.len() / (8 * self.cols);
         if self.row + n > self.rows {
             return Err(self.size_error(8 * (self.row + n) * self.cols));
+        }
+        // Fast path: every value finite (exponent bits not all set), then each kept column
+        // gathered in one loop; otherwise the loop below finds the first bad value.
+        const EXP: u64 = 0x7ff0_0000_0000_0000;
+        let data = &data[..8 * self.cols * n];
+        let bad = data.chunks_exact(8).fold(false, |bad, v| {
+            bad | (u64::from_le_bytes(v.try_into().expect("8 bytes")) & EXP == EXP)
+        });
+        if !bad {
+            let row_bytes = 8 * self.cols;
+            let value = |row: &[u8], c: usize| {
+                f64::from_le_bytes(row[8 * c..8 * c + 8].try_into().expect("8 bytes"))
+            };
+            for (c, col) in self.values.iter_mut().enumerate() {
+                if let Some(col) = col.as_mut() {
+                    col.extend(data.chunks_exact(row_bytes).map(|row| value(row, c)));
+                }
+            }
+            if let Some((tc, summary)) = self.time.as_mut() {
+                for row in data.chunks_exact(row_bytes) {
+                    summary.push(value(row, *tc));
+                }
+            }
+            self.row += n;
+            return Ok(());
         }
         for (r, chunk) in data.chunks_exact(8 * self.cols).enumerate() {
             for (c, v) in chunk.chunks_exact(8).enumerate() {
@@ -856,6 +985,10 @@ impl NpyColumns {
                 }
                 if let Some(col) = self.values[c].as_mut() {
                     col.push(x);
+                } else if let Some((tc, summary)) = self.time.as_mut() {
+                    if *tc == c {
+                        summary.push(x);
+                    }
                 }
             }
         }
@@ -896,6 +1029,7 @@ impl NpyColumns {
             values: self.values,
             lines: Lines::Rows(self.rows),
             row_word: "row",
+            time_summary: self.time,
         })
     }
 }
@@ -905,7 +1039,7 @@ fn parse_npy(bytes: &[u8], name: &str, opts: &ReadOptions) -> Result<Table, Reco
     let (hlen, start) = npy_header_len(bytes, name)?;
     let (rows, cols) = npy_shape(bytes, hlen, start, name)?;
     let data = &bytes[start + hlen..];
-    let mut c = NpyColumns::new(rows, cols, name, opts)?;
+    let mut c = NpyColumns::new(rows, cols, name, opts, false)?;
     if data.len() != 8 * rows * cols {
         return Err(c.size_error(data.len()));
     }
@@ -1062,7 +1196,13 @@ fn rate_from_time(t: &Table, col: usize, path: &str) -> Result<(f64, String), Re
     let at = |k: usize| format!("{} {}", t.row_word, t.lines.get(k));
     let name = &t.columns[col];
     let s = time_scale(name);
-    let ts = t.values[col].as_ref().expect("parsed");
+    let ts = match (&t.values[col], &t.time_summary) {
+        (Some(ts), _) => ts,
+        (None, Some((c, summary))) if *c == col && summary.ok() => {
+            return rate_from_span(n, summary.first, summary.last, s, name, path);
+        }
+        _ => unreachable!("a time column is kept or summarised"),
+    };
     for k in 1..n {
         if ts[k] <= ts[k - 1] {
             return Err(RecordingError::TimeNotIncreasing {
@@ -1090,22 +1230,44 @@ fn rate_from_time(t: &Table, col: usize, path: &str) -> Result<(f64, String), Re
             });
         }
     }
-    let mut dts: Vec<f64> = ts.windows(2).map(|w| (w[1] - w[0]) * s).collect();
-    let mid = dts.len() / 2;
-    let median = *dts.select_nth_unstable_by(mid, f64::total_cmp).1;
-    for k in 1..n {
-        let dt = (ts[k] - ts[k - 1]) * s;
-        if !(dt >= 0.5 * median && dt <= 1.5 * median) {
-            return Err(RecordingError::NonUniform {
-                path: path.to_string(),
-                at: at(k),
-                column: name.clone(),
-                dt,
-                median,
-            });
+    // Every step within 0.5 … 1.5 × the median. When the largest step is at most 1.5 × the
+    // smallest, that holds whatever the median (min ≤ median ≤ max), so one pass without a
+    // copy of the steps decides; otherwise the median is found and each step checked.
+    let (lo, hi) = ts.windows(2).fold((f64::INFINITY, 0.0f64), |(lo, hi), w| {
+        let dt = (w[1] - w[0]) * s;
+        (lo.min(dt), hi.max(dt))
+    });
+    if hi > 1.5 * lo {
+        let mut dts: Vec<f64> = ts.windows(2).map(|w| (w[1] - w[0]) * s).collect();
+        let mid = dts.len() / 2;
+        let median = *dts.select_nth_unstable_by(mid, f64::total_cmp).1;
+        drop(dts);
+        for k in 1..n {
+            let dt = (ts[k] - ts[k - 1]) * s;
+            if !(dt >= 0.5 * median && dt <= 1.5 * median) {
+                return Err(RecordingError::NonUniform {
+                    path: path.to_string(),
+                    at: at(k),
+                    column: name.clone(),
+                    dt,
+                    median,
+                });
+            }
         }
     }
-    let mut rate = (n - 1) as f64 / ((ts[n - 1] - ts[0]) * s);
+    rate_from_span(n, ts[0], ts[n - 1], s, name, path)
+}
+
+/// Rate (n − 1)/((t_last − t_first)·scale), rounded to whole Hz within 1 part in 10⁹.
+fn rate_from_span(
+    n: usize,
+    first: f64,
+    last: f64,
+    s: f64,
+    name: &str,
+    path: &str,
+) -> Result<(f64, String), RecordingError> {
+    let mut rate = (n - 1) as f64 / ((last - first) * s);
     if (rate - rate.round()).abs() < 1e-9 * rate {
         rate = rate.round();
     }
@@ -1259,6 +1421,70 @@ mod tests {
             assert!(e.contains("needs 9600000 bytes of data"), "{cut}: {e}");
             let e = read_bytes(&v, "x.npy", &opts).unwrap_err().to_string();
             assert!(e.contains("needs 9600000 bytes of data"), "{cut}: {e}");
+        }
+    }
+
+    #[test]
+    fn npy_time_column_checked_while_streaming_as_in_full() {
+        // A file's time-only column is summarised while streaming (and read again when the
+        // summary cannot decide); in memory it is kept and checked in full. Both must give
+        // the same rate or the same error.
+        let rows = 200_000usize;
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("t.npy");
+        let opts = ReadOptions {
+            columns: vec!["1".into()],
+            rate: RateSpec::TimeColumn("0".into()),
+            unit: ColumnUnit::Mps2,
+        };
+        // Step k (from row k − 1 to row k) of each case, s.
+        type Step = fn(usize) -> f64;
+        let cases: [(&str, Step); 5] = [
+            ("uniform", |_| 1e-3),
+            // Within 0.5 … 1.5 × the median but max > 1.5 × min: the full check decides.
+            ("jitter", |k| {
+                if k % 1000 == 7 {
+                    0.7e-3
+                } else if k % 1000 == 9 {
+                    1.4e-3
+                } else {
+                    1e-3
+                }
+            }),
+            ("gap", |k| if k == 150_001 { 2.5e-3 } else { 1e-3 }),
+            ("backwards", |k| if k == 99_999 { -1e-3 } else { 1e-3 }),
+            ("duplicate", |k| if k == 123_456 { 0.0 } else { 1e-3 }),
+        ];
+        for (what, step) in cases {
+            let mut b = Vec::new();
+            crate::io::output::write_npy_header(&mut b, rows as u64, 2).unwrap();
+            let mut t = 5.0;
+            for r in 0..rows {
+                if r > 0 {
+                    t += step(r);
+                }
+                for v in [t, (r % 17) as f64] {
+                    b.extend_from_slice(&v.to_le_bytes());
+                }
+            }
+            std::fs::write(&path, &b).unwrap();
+            let streamed = read(&path, &opts)
+                .map_err(|e| e.to_string().replace(path.to_str().unwrap(), "t.npy"));
+            let full = read_bytes(&b, "t.npy", &opts).map_err(|e| e.to_string());
+            match (&streamed, &full) {
+                (Ok(a), Ok(f)) => {
+                    assert_eq!(a.rate_hz.to_bits(), f.rate_hz.to_bits(), "{what}");
+                    assert_eq!(a.channels, f.channels, "{what}");
+                }
+                _ => assert_eq!(streamed.clone().err(), full.clone().err(), "{what}"),
+            }
+            let ok = matches!(what, "uniform" | "jitter");
+            assert_eq!(
+                streamed.is_ok(),
+                ok,
+                "{what}: {:?}",
+                streamed.as_ref().err()
+            );
         }
     }
 

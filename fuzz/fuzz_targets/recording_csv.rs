@@ -30,7 +30,11 @@ fuzz_target!(|data: &[u8]| {
         unit,
     };
     if let Ok(r) = read_bytes(body, "fuzz.csv", &opts) {
-        assert!(r.rate_hz.is_finite() && r.rate_hz > 0.0, "rate {}", r.rate_hz);
+        assert!(
+            r.rate_hz.is_finite() && r.rate_hz > 0.0,
+            "rate {}",
+            r.rate_hz
+        );
         for c in &r.channels {
             assert!(c.samples_mps2.iter().all(|x| x.abs() <= MAX_ABS_ACCEL_MPS2));
         }

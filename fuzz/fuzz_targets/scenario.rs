@@ -21,7 +21,10 @@ fuzz_target!(|data: &[u8]| {
         assert!(d.is_finite() && d > 0.0, "duration {d}");
         for k in 0..=8 {
             let f = m.specific_force_mps2(d * k as f64 / 8.0);
-            assert!(f.iter().all(|x| x.is_finite()), "specific force {f:?} at {k}/8");
+            assert!(
+                f.iter().all(|x| x.is_finite()),
+                "specific force {f:?} at {k}/8"
+            );
         }
     }
 });

@@ -8,10 +8,14 @@ fuzz_target!(|data: &[u8]| {
         return;
     };
     if let Ok(spec) = accelsim::spec::parse_spec(text, "fuzz.toml") {
-        let p = accelsim::model::params::derive(&spec, accelsim::model::params::Convention::Datasheet);
+        let p =
+            accelsim::model::params::derive(&spec, accelsim::model::params::Convention::Datasheet);
         for i in spec.axes.iter() {
             let i = i as usize;
-            assert!(p.noise_density_mps2_per_rthz[i].is_finite(), "noise density not finite");
+            assert!(
+                p.noise_density_mps2_per_rthz[i].is_finite(),
+                "noise density not finite"
+            );
         }
     }
 });

@@ -13,7 +13,10 @@ fuzz_target!(|data: &[u8]| {
             panic!("from_csv gave a non-table");
         };
         assert!(!p.is_empty());
-        assert!(p.windows(2).all(|w| w[1].0 > w[0].0), "times not increasing");
+        assert!(
+            p.windows(2).all(|w| w[1].0 > w[0].0),
+            "times not increasing"
+        );
         assert!(p
             .iter()
             .all(|x| x.0.is_finite() && (MIN_TEMPERATURE_C..=MAX_TEMPERATURE_C).contains(&x.1)));

@@ -9,7 +9,13 @@ fuzz_target!(|data: &[u8]| {
     };
     if let Ok(t) = accelsim::world::scenario_file::parse_trajectory(text, "fuzz.csv", 9.81) {
         assert!(t.t_s.len() >= 2 && t.t_s.len() == t.f_mps2.len());
-        assert!(t.t_s.windows(2).all(|w| w[1] > w[0]), "times not increasing");
-        assert!(t.f_mps2.iter().all(|f| f.norm() <= MAX_ABS_ACCEL_MPS2), "unbounded force");
+        assert!(
+            t.t_s.windows(2).all(|w| w[1] > w[0]),
+            "times not increasing"
+        );
+        assert!(
+            t.f_mps2.iter().all(|f| f.norm() <= MAX_ABS_ACCEL_MPS2),
+            "unbounded force"
+        );
     }
 });

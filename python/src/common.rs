@@ -144,64 +144,28 @@ impl SiteArg {
 }
 
 pub(crate) fn gravity_model(text: &str) -> PyResult<GravityModel> {
-    match text {
-        "paper" => Ok(GravityModel::Paper),
-        "grs80" => Ok(GravityModel::Grs80),
-        "wgs84" => Ok(GravityModel::Wgs84),
-        _ => Err(value_error(format!(
-            "gravity model `{text}`: valid are paper, grs80, wgs84"
-        ))),
-    }
+    text.parse()
+        .map_err(|e: String| value_error(format!("gravity model `{text}`: {e}")))
 }
 
 pub(crate) fn convention(text: &str) -> PyResult<Convention> {
-    match text {
-        "datasheet" => Ok(Convention::Datasheet),
-        "paper" => Ok(Convention::Paper),
-        _ => Err(value_error(format!(
-            "convention `{text}`: valid are datasheet, paper"
-        ))),
-    }
+    text.parse()
+        .map_err(|e: String| value_error(format!("convention `{text}`: {e}")))
 }
 
 pub(crate) fn tolerance(text: &str) -> PyResult<Tolerance> {
-    match text {
-        "normal" => Ok(Tolerance::Normal3Sigma),
-        "uniform" => Ok(Tolerance::Uniform),
-        _ => Err(value_error(format!(
-            "tolerance `{text}`: valid are normal (bound = 3σ), uniform"
-        ))),
-    }
+    text.parse()
+        .map_err(|e: String| value_error(format!("tolerance `{text}`: {e}")))
 }
 
 pub(crate) fn missing(text: &str) -> PyResult<MissingPolicy> {
-    match text {
-        "zero" => Ok(MissingPolicy::Zero),
-        "conservative" => Ok(MissingPolicy::Conservative),
-        _ => Err(value_error(format!(
-            "missing `{text}`: valid are zero (the part is perfect there), conservative (the class figure, docs/MODEL.md)"
-        ))),
-    }
+    text.parse()
+        .map_err(|e: String| value_error(format!("missing `{text}`: {e}")))
 }
 
 /// `typical`, `worst`, `worst-low` or `seed:N` (the CLI's `--instance`).
 pub(crate) fn instance(text: &str, tolerance: Tolerance) -> PyResult<Instance> {
-    match text {
-        "typical" => Ok(Instance::Typical),
-        "worst" => Ok(Instance::Worst),
-        "worst-low" => Ok(Instance::WorstLow),
-        _ => {
-            let seed = text
-                .strip_prefix("seed:")
-                .and_then(|s| s.parse::<u64>().ok())
-                .ok_or_else(|| value_error(format!("instance `{text}`: valid are typical, worst, worst-low, seed:N (N a whole number)")))?;
-            Ok(Instance::Seeded {
-                seed,
-                index: 0,
-                tolerance,
-            })
-        }
-    }
+    Instance::parse(text, tolerance).map_err(value_error)
 }
 
 /// A part's datasheet: the validated spec file (TOML, datasheet units, read into SI).

@@ -76,22 +76,7 @@ pub fn load_spec(name_or_path: &str) -> Result<Spec> {
 
 /// `typical`, `worst`, `worst-low` or `seed:N`.
 pub fn instance(text: &str, tolerance: Tolerance) -> Result<Instance> {
-    match text {
-        "typical" => Ok(Instance::Typical),
-        "worst" => Ok(Instance::Worst),
-        "worst-low" => Ok(Instance::WorstLow),
-        _ => {
-            let seed = text
-                .strip_prefix("seed:")
-                .and_then(|s| s.parse::<u64>().ok())
-                .ok_or_else(|| anyhow!("instance `{text}`: valid are typical, worst, worst-low, seed:N (N a whole number)"))?;
-            Ok(Instance::Seeded {
-                seed,
-                index: 0,
-                tolerance,
-            })
-        }
-    }
+    Instance::parse(text, tolerance).map_err(|e| anyhow!(e))
 }
 
 /// `kyiv` or `LAT,LON,HEIGHT` (degrees, degrees, metres).
@@ -144,51 +129,27 @@ pub fn orientation(text: &str) -> Result<Orientation> {
 
 /// clap value parsers for the library's enums.
 pub fn convention(text: &str) -> Result<Convention, String> {
-    match text {
-        "paper" => Ok(Convention::Paper),
-        "datasheet" => Ok(Convention::Datasheet),
-        _ => Err("valid are paper, datasheet".into()),
-    }
+    text.parse()
 }
 
 /// `paper`, `grs80`, `wgs84`.
 pub fn gravity_model(text: &str) -> Result<GravityModel, String> {
-    match text {
-        "paper" => Ok(GravityModel::Paper),
-        "grs80" => Ok(GravityModel::Grs80),
-        "wgs84" => Ok(GravityModel::Wgs84),
-        _ => Err("valid are paper, grs80, wgs84".into()),
-    }
+    text.parse()
 }
 
 /// `eq1`, `eq2`, `eq3`, `general`.
 pub fn model_form(text: &str) -> Result<ModelForm, String> {
-    match text {
-        "eq1" => Ok(ModelForm::Eq1),
-        "eq2" => Ok(ModelForm::Eq2),
-        "eq3" => Ok(ModelForm::Eq3),
-        "general" => Ok(ModelForm::General),
-        _ => Err("valid are eq1, eq2, eq3, general".into()),
-    }
+    text.parse()
 }
 
 /// `normal` (bound = 3σ) or `uniform`.
 pub fn tolerance(text: &str) -> Result<Tolerance, String> {
-    match text {
-        "normal" => Ok(Tolerance::Normal3Sigma),
-        "uniform" => Ok(Tolerance::Uniform),
-        _ => Err("valid are normal, uniform".into()),
-    }
+    text.parse()
 }
 
 /// `--missing`: zero or conservative.
 pub fn missing(text: &str) -> Result<accelsim::model::params::MissingPolicy, String> {
-    use accelsim::model::params::MissingPolicy;
-    match text {
-        "zero" => Ok(MissingPolicy::Zero),
-        "conservative" => Ok(MissingPolicy::Conservative),
-        _ => Err("valid are zero (the part is perfect there), conservative (the class figure, docs/MODEL.md)".into()),
-    }
+    text.parse()
 }
 
 pub use accelsim::model::params::missing_note;

@@ -258,17 +258,7 @@ fn still_record(
     };
     let mut sim = Simulator::new(part, still, cfg)?;
     sim.set_temperature(Temperature::Constant(temp_c));
-    let mut rec = vec![[0.0; 3]; sim.len() as usize];
-    let mut at = 0;
-    while at < rec.len() {
-        let got = sim.fill(&mut rec[at..]);
-        if got == 0 {
-            break;
-        }
-        at += got;
-    }
-    rec.truncate(at);
-    Ok(rec)
+    Ok(sim.record())
 }
 
 /// The Allan analysis of the still record, per sensitive axis (as `accelsim allan`'s

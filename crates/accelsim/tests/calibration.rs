@@ -110,12 +110,7 @@ fn simulate<S: accelsim::world::scenario::Scenario>(
         ..Default::default()
     };
     let mut sim = Simulator::new(part, scenario, cfg).unwrap();
-    let mut out = vec![[0.0; 3]; sim.len() as usize];
-    let mut at = 0;
-    while at < out.len() {
-        at += sim.fill(&mut out[at..]);
-    }
-    out
+    sim.record()
 }
 
 fn adxl335(seed: u64) -> Part {

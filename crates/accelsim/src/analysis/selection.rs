@@ -301,15 +301,7 @@ pub fn calibrate_member(
         },
     )?;
     sim.set_temperature(Temperature::Constant(plan.temperature_c));
-    let mut rec = vec![[0.0; 3]; sim.len() as usize];
-    let mut at = 0;
-    while at < rec.len() {
-        let got = sim.fill(&mut rec[at..]);
-        if got == 0 {
-            break;
-        }
-        at += got;
-    }
+    let rec = sim.record();
     let err = |error| SelectionError::Calibration {
         part: params.name.clone(),
         member: k,

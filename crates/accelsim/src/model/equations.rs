@@ -50,6 +50,20 @@ pub enum ModelForm {
     General,
 }
 
+impl std::str::FromStr for ModelForm {
+    type Err = String;
+    /// The name used by the CLI and the Python package; the error lists the valid names.
+    fn from_str(text: &str) -> Result<Self, String> {
+        match text {
+            "eq1" => Ok(ModelForm::Eq1),
+            "eq2" => Ok(ModelForm::Eq2),
+            "eq3" => Ok(ModelForm::Eq3),
+            "general" => Ok(ModelForm::General),
+            _ => Err("valid are eq1, eq2, eq3, general".into()),
+        }
+    }
+}
+
 impl ModelForm {
     /// Name as on the command line.
     pub fn name(self) -> &'static str {

@@ -46,6 +46,18 @@ pub enum Convention {
     Datasheet,
 }
 
+impl std::str::FromStr for Convention {
+    type Err = String;
+    /// The name used by the CLI and the Python package; the error lists the valid names.
+    fn from_str(text: &str) -> Result<Self, String> {
+        match text {
+            "paper" => Ok(Convention::Paper),
+            "datasheet" => Ok(Convention::Datasheet),
+            _ => Err("valid are paper, datasheet".into()),
+        }
+    }
+}
+
 impl Convention {
     /// Lower-case name, as on the command line.
     pub fn name(self) -> &'static str {
@@ -337,6 +349,18 @@ pub enum MissingPolicy {
     /// same output class (analog or digital) that state it ([`class_figures`];
     /// docs/MODEL.md has the table).
     Conservative,
+}
+
+impl std::str::FromStr for MissingPolicy {
+    type Err = String;
+    /// The name used by the CLI and the Python package; the error lists the valid names.
+    fn from_str(text: &str) -> Result<Self, String> {
+        match text {
+            "zero" => Ok(MissingPolicy::Zero),
+            "conservative" => Ok(MissingPolicy::Conservative),
+            _ => Err("valid are zero (the part is perfect there), conservative (the class figure, docs/MODEL.md)".into()),
+        }
+    }
 }
 
 /// The bounds checked for absence, as (name, unit for display).

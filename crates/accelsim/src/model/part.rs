@@ -44,6 +44,18 @@ pub enum Tolerance {
     Uniform,
 }
 
+impl std::str::FromStr for Tolerance {
+    type Err = String;
+    /// The name used by the CLI and the Python package; the error lists the valid names.
+    fn from_str(text: &str) -> Result<Self, String> {
+        match text {
+            "normal" => Ok(Tolerance::Normal3Sigma),
+            "uniform" => Ok(Tolerance::Uniform),
+            _ => Err("valid are normal, uniform".into()),
+        }
+    }
+}
+
 /// Which physical sensor to make from a part type.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Instance {
@@ -62,6 +74,29 @@ pub enum Instance {
         /// How bounds are read.
         tolerance: Tolerance,
     },
+}
+
+impl Instance {
+    /// `typical`, `worst`, `worst-low` or `seed:N` (member 0 of seed N, drawn with
+    /// `tolerance`), as the CLI's `--instance` and the Python package read it.
+    pub fn parse(text: &str, tolerance: Tolerance) -> Result<Instance, String> {
+        match text {
+            "typical" => Ok(Instance::Typical),
+            "worst" => Ok(Instance::Worst),
+            "worst-low" => Ok(Instance::WorstLow),
+            _ => {
+                let seed = text
+                    .strip_prefix("seed:")
+                    .and_then(|s| s.parse::<u64>().ok())
+                    .ok_or_else(|| format!("instance `{text}`: valid are typical, worst, worst-low, seed:N (N a whole number)"))?;
+                Ok(Instance::Seeded {
+                    seed,
+                    index: 0,
+                    tolerance,
+                })
+            }
+        }
+    }
 }
 
 /// One physical sensor: its own bias, scale error, misalignment, cross-axis coupling.

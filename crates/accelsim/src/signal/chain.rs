@@ -667,17 +667,24 @@ mod tests {
                 },
             },
         ];
-        for st in stages {
-            let stage = OutputStage::new(&p, st).unwrap();
-            let mut block: Vec<[f64; 3]> = xs.iter().map(|&x| [x, -x, 0.5 * x]).collect();
+        // The block conversion gives the per-value conversion's bits.
+        let check = |stage: &OutputStage, mut block: Vec<[f64; 3]>, what: &str| {
             let want: Vec<[f64; 3]> = block
                 .iter()
                 .map(|s| [0, 1, 2].map(|i| stage.convert(i, s[i])))
                 .collect();
             stage.convert_block(&mut block);
             for (a, b) in block.iter().zip(&want) {
-                assert_eq!(a.map(f64::to_bits), b.map(f64::to_bits), "{st:?}");
+                assert_eq!(a.map(f64::to_bits), b.map(f64::to_bits), "{what}");
             }
+        };
+        for st in stages {
+            let stage = OutputStage::new(&p, st).unwrap();
+            check(
+                &stage,
+                xs.iter().map(|&x| [x, -x, 0.5 * x]).collect(),
+                &format!("{st:?}"),
+            );
         }
         // Register codes of a digital part, past both ends of the register.
         let d = derive(
@@ -685,15 +692,11 @@ mod tests {
             Convention::Datasheet,
         );
         let stage = OutputStage::new(&d, Stage::Codes).unwrap();
-        let mut block: Vec<[f64; 3]> = xs.iter().map(|&x| [40.0 * x, -x, 0.5 * x]).collect();
-        let want: Vec<[f64; 3]> = block
-            .iter()
-            .map(|s| [0, 1, 2].map(|i| stage.convert(i, s[i])))
-            .collect();
-        stage.convert_block(&mut block);
-        for (a, b) in block.iter().zip(&want) {
-            assert_eq!(a.map(f64::to_bits), b.map(f64::to_bits), "codes");
-        }
+        check(
+            &stage,
+            xs.iter().map(|&x| [40.0 * x, -x, 0.5 * x]).collect(),
+            "codes",
+        );
     }
 
     #[test]

@@ -254,6 +254,23 @@ impl<S: Scenario> Simulator<S> {
         [self.sigma[0], self.sigma[1], self.sigma[2]]
     }
 
+    /// The rest of the run as one record in memory (`remaining()` samples; the same bits
+    /// as filling chunk by chunk). For runs that fit in memory: a calibration tumble, a
+    /// still record for an Allan curve.
+    pub fn record(&mut self) -> Vec<Sample> {
+        let mut rec = vec![[0.0; 3]; self.remaining() as usize];
+        let mut at = 0;
+        while at < rec.len() {
+            let got = self.fill(&mut rec[at..]);
+            if got == 0 {
+                break;
+            }
+            at += got;
+        }
+        rec.truncate(at);
+        rec
+    }
+
     /// Writes the next samples into `out`; returns how many (0 at the end of the run).
     pub fn fill(&mut self, out: &mut [Sample]) -> usize {
         if self.full.is_some() {

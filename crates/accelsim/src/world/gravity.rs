@@ -32,6 +32,19 @@ pub enum GravityModel {
     Wgs84,
 }
 
+impl std::str::FromStr for GravityModel {
+    type Err = String;
+    /// The name used by the CLI and the Python package; the error lists the valid names.
+    fn from_str(text: &str) -> Result<Self, String> {
+        match text {
+            "paper" => Ok(GravityModel::Paper),
+            "grs80" => Ok(GravityModel::Grs80),
+            "wgs84" => Ok(GravityModel::Wgs84),
+            _ => Err("valid are paper, grs80, wgs84".into()),
+        }
+    }
+}
+
 impl GravityModel {
     /// Name as on the command line.
     pub fn name(self) -> &'static str {

@@ -11,6 +11,7 @@
 # the same machine load; the summary gives medians and the ratios of medians.
 #   npy-new       accelsim simulate ADXL335 --duration $DUR --rate 1kHz -o F.npy (F absent)
 #   npy-replace   the same with F.npy already there (the previous run's file)
+#   npy1-new, npy1-replace   the same with --threads 1 (the default is all cores)
 #   dd-new        dd if=/dev/zero of=F.bin bs=1M, the NPY file's byte count (F absent)
 #   dd-replace    the same over an existing F.bin (dd truncates it, as a replace frees it)
 #   csv           ... -o F.csv (replacing; shortest round-trip numbers)
@@ -59,6 +60,9 @@ one() { # CASE
     npy-new) rm -f "$WORK/a.npy"; sync; timed "$1" "$BIN" "${SIM[@]}" -o "$WORK/a.npy" ;;
     npy-replace) [ -f "$WORK/a.npy" ] || "$BIN" "${SIM[@]}" -o "$WORK/a.npy" 2>/dev/null; sync
         timed "$1" "$BIN" "${SIM[@]}" -o "$WORK/a.npy" ;;
+    npy1-new) rm -f "$WORK/b.npy"; sync; timed "$1" "$BIN" "${SIM[@]}" --threads 1 -o "$WORK/b.npy" ;;
+    npy1-replace) [ -f "$WORK/b.npy" ] || "$BIN" "${SIM[@]}" -o "$WORK/b.npy" 2>/dev/null; sync
+        timed "$1" "$BIN" "${SIM[@]}" --threads 1 -o "$WORK/b.npy" ;;
     dd-new) rm -f "$WORK/d.bin"; sync
         timed "$1" dd if=/dev/zero of="$WORK/d.bin" bs=1M count="$BYTES" iflag=count_bytes ;;
     dd-replace) [ -f "$WORK/d.bin" ] || dd if=/dev/zero of="$WORK/d.bin" bs=1M count="$BYTES" iflag=count_bytes 2>/dev/null; sync
@@ -96,6 +100,8 @@ def ratio(a, b, what):
         print(f"  {what}: {med[b] / med[a]:.2f}")
 ratio("npy-new", "dd-new", "NPY new / dd new (throughput ratio)")
 ratio("npy-replace", "dd-replace", "NPY replace / dd replace")
+ratio("npy-new", "npy1-new", "NPY new, all cores / --threads 1 (speed-up)")
+ratio("npy-replace", "npy1-replace", "NPY replace, all cores / --threads 1 (speed-up)")
 ratio("csv", "npy-replace", "CSV / NPY (throughput ratio)")
 ratio("csv-digits6", "npy-replace", "CSV --digits 6 / NPY")
 ratio("npy-replace", "before-npy-replace", "speed-up NPY replace, this / BEFORE")

@@ -167,9 +167,14 @@ pub struct Args {
     /// Run even when the estimated time or file size passes the limits (docs/RELIABILITY.md).
     #[arg(long)]
     force: bool,
+    /// Threads (default: all cores): with 2 the random numbers are drawn ahead on a second
+    /// thread; with 3 or more the output is also written on a thread of its own. The output
+    /// is the same bytes at any thread count.
+    #[arg(long)]
+    threads: Option<usize>,
 }
 
-const CHUNK: usize = 8192;
+const CHUNK: usize = 32768;
 /// Largest output file `simulate` writes in one run, bytes (1 TB).
 const MAX_FILE_BYTES: f64 = 1e12;
 
@@ -266,6 +271,9 @@ pub fn run(a: Args) -> Result<()> {
     stage_only(a.supply.is_some(), "--supply", &["volts", "counts"])?;
     let which = instance(&a.instance, a.tolerance)?;
     refuse_switched_off(&a)?;
+    if a.threads == Some(0) {
+        bail!("--threads 0: give at least 1 (the default is all cores)");
+    }
     let (mut params, rate, odr_note) = crate::args::at_odr(
         &derive(&spec, a.convention),
         rate,
@@ -354,7 +362,7 @@ fn progress_bar(total: u64, output: &str) -> ProgressBar {
 }
 
 /// Runs the simulation of any scenario and writes its output and plot.
-fn go<S: Scenario>(
+fn go<S: Scenario + Send>(
     a: &Args,
     spec: &accelsim::spec::Spec,
     stage: &OutputStage,
@@ -382,7 +390,8 @@ fn go<S: Scenario>(
     let (plot_scale, y_unit) = plot_unit(stage.stage(), unit);
     let show_truth = stage.stage() == Stage::Acceleration && a.scenario.is_some();
     let mut recorder = a.plot.as_ref().map(|_| TraceRecorder::new(total, rate));
-    let mut buf = vec![[0.0; 3]; CHUNK];
+    let want_truth = a.truth || (show_truth && recorder.is_some());
+    let threads = crate::limits::effective_threads(crate::limits::threads(a.threads));
     let axes = spec.axes;
     let mut pump = |w: &mut dyn Write| -> Result<()> {
         let (suffix, scale) = match stage.stage() {
@@ -395,40 +404,26 @@ fn go<S: Scenario>(
             SampleWriter::with_unit(w, format, axes, suffix, scale, rate, total)?
         };
         let mut writer = writer.digits(a.digits)?;
-        let mut truth = vec![[0.0; 3]; CHUNK];
-        loop {
-            let first = sim.position();
-            let n = sim.fill(&mut buf);
-            if a.truth {
-                for (k, t) in truth[..n].iter_mut().enumerate() {
-                    let f = sim
-                        .scenario()
-                        .specific_force_mps2(sim.time_s(first + k as u64));
-                    *t = [f[0], f[1], f[2]];
-                }
-            }
-            if n == 0 {
-                break;
-            }
-            stage.convert_block(&mut buf[..n]);
+        let consume = |b: &Batch| -> Result<()> {
+            let (y, truth) = (&b.y[..b.n], &b.truth[..b.truth.len().min(b.n)]);
             if let Some(rec) = recorder.as_mut() {
-                for (k, y) in buf[..n].iter().enumerate() {
-                    let t = sim.time_s(first + k as u64);
-                    let truth = show_truth.then(|| {
-                        let f = sim.scenario().specific_force_mps2(t);
-                        [f[0], f[1], f[2]].map(|v| v * plot_scale)
-                    });
+                for (k, v) in y.iter().enumerate() {
+                    let t = (b.first + k as u64) as f64 / rate;
+                    let tr = show_truth.then(|| truth[k].map(|v| v * plot_scale));
                     let temp = temp_profile.as_ref().map(|p| p.at(t));
-                    rec.push(y.map(|v| v * plot_scale), truth, temp);
+                    rec.push(v.map(|v| v * plot_scale), tr, temp);
                 }
             }
             if a.truth {
-                writer.write_with_truth(&buf[..n], &truth[..n])?;
+                writer.write_with_truth(y, truth)?;
             } else {
-                writer.write(&buf[..n])?;
+                writer.write(y)?;
             }
-            progress.inc(n as u64);
-        }
+            progress.inc(b.n as u64);
+            Ok(())
+        };
+        let produce = |sim: &mut Simulator<S>, b: &mut Batch| produce(sim, stage, want_truth, b);
+        pipeline(&mut sim, threads, produce, consume, want_truth)?;
         writer.finish()?;
         Ok(())
     };
@@ -468,6 +463,105 @@ fn go<S: Scenario>(
     }
     outs.commit()
 }
+
+/// One chunk of the run on its way from the simulation to the writer: samples
+/// `first … first + n − 1` at the output stage, and their true specific force (m/s²) when
+/// the output or the plot shows it.
+struct Batch {
+    first: u64,
+    n: usize,
+    y: Vec<[f64; 3]>,
+    truth: Vec<[f64; 3]>,
+}
+
+impl Batch {
+    fn new(want_truth: bool) -> Batch {
+        Batch {
+            first: 0,
+            n: 0,
+            y: vec![[0.0; 3]; CHUNK],
+            truth: vec![[0.0; 3]; if want_truth { CHUNK } else { 0 }],
+        }
+    }
+}
+
+/// Fills `b` with the next chunk of the run (false at its end): the samples, their truth
+/// when wanted, then the output stage's conversion.
+fn produce<S: Scenario>(
+    sim: &mut Simulator<S>,
+    stage: &OutputStage,
+    want_truth: bool,
+    b: &mut Batch,
+) -> bool {
+    b.first = sim.position();
+    b.n = sim.fill(&mut b.y);
+    if b.n == 0 {
+        return false;
+    }
+    if want_truth {
+        for (k, t) in b.truth[..b.n].iter_mut().enumerate() {
+            let f = sim
+                .scenario()
+                .specific_force_mps2(sim.time_s(b.first + k as u64));
+            *t = [f[0], f[1], f[2]];
+        }
+    }
+    stage.convert_block(&mut b.y[..b.n]);
+    true
+}
+
+/// Runs `produce` until the run ends and hands each chunk, in order, to `consume`.
+///
+/// With one thread, everything in turn on this one. With two, the random numbers are drawn
+/// ahead on a second thread ([`Simulator::draw_ahead`]) and the rest in turn here. With
+/// three or more, also the simulation runs on a thread of its own while this one writes:
+/// the chunks pass through a queue of [`PIPELINE_DEPTH`] buffers, in order. The output is
+/// the same bytes at any thread count (each chunk is computed by the same code from the
+/// same state; only where it runs changes). A failed `consume` (a full disk, a closed
+/// pipe) stops the simulation at its next chunk.
+fn pipeline<S: Scenario + Send>(
+    sim: &mut Simulator<S>,
+    threads: usize,
+    mut produce: impl FnMut(&mut Simulator<S>, &mut Batch) -> bool + Send,
+    mut consume: impl FnMut(&Batch) -> Result<()>,
+    want_truth: bool,
+) -> Result<()> {
+    sim.draw_ahead(threads);
+    if threads <= 2 {
+        let mut b = Batch::new(want_truth);
+        while produce(sim, &mut b) {
+            consume(&b)?;
+        }
+        return Ok(());
+    }
+    std::thread::scope(|s| {
+        let (full_tx, full_rx) = std::sync::mpsc::sync_channel::<Batch>(PIPELINE_DEPTH);
+        let (empty_tx, empty_rx) = std::sync::mpsc::channel::<Batch>();
+        for _ in 0..PIPELINE_DEPTH + 1 {
+            empty_tx
+                .send(Batch::new(want_truth))
+                .expect("receiver alive");
+        }
+        s.spawn(move || {
+            // Ends when the run ends (dropping `full_tx` ends the loop below) or when the
+            // writer has stopped (its channels are gone).
+            while let Ok(mut b) = empty_rx.recv() {
+                if !produce(sim, &mut b) || full_tx.send(b).is_err() {
+                    break;
+                }
+            }
+        });
+        for b in full_rx.iter() {
+            consume(&b)?;
+            // The simulation may have finished and gone: nothing to give back to.
+            let _ = empty_tx.send(b);
+        }
+        Ok(())
+    })
+}
+
+/// Chunks in flight between the simulation thread and the writer.
+const PIPELINE_DEPTH: usize = 2;
 
 /// The output format (from --format or the file name), after refusing NPY to a terminal,
 /// runs past the time limit and files no disk could hold, unless --force (before writing

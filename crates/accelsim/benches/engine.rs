@@ -107,12 +107,16 @@ fn engine(c: &mut Criterion) {
             noise: true,
             chain: Chain::full(),
         };
-        let mut sim = Simulator::new(part, still, cfg).expect("valid run");
-        sim.set_temperature(Temperature::Ramp {
-            start_c: 25.0,
-            end_c: 85.0,
-            duration_s: 3600.0,
-        });
+        let full = || {
+            let mut sim = Simulator::new(part.clone(), still, cfg).expect("valid run");
+            sim.set_temperature(Temperature::Ramp {
+                start_c: 25.0,
+                end_c: 85.0,
+                duration_s: 3600.0,
+            });
+            sim
+        };
+        let mut sim = full();
         let stage = OutputStage::new(
             &params,
             Stage::Counts {
@@ -125,6 +129,17 @@ fn engine(c: &mut Criterion) {
         )
         .expect("analog part");
         g.bench_function("adxl335_full_chain_1khz", |b| {
+            b.iter(|| {
+                let n = sim.fill(black_box(&mut buf[..]));
+                assert_eq!(n, CHUNK);
+                stage.convert_block(&mut buf);
+                black_box(&buf);
+            })
+        });
+        // The same with its random numbers drawn ahead on a second thread (two cores).
+        let mut sim = full();
+        assert!(sim.draw_ahead(2));
+        g.bench_function("adxl335_full_chain_1khz_draw_ahead", |b| {
             b.iter(|| {
                 let n = sim.fill(black_box(&mut buf[..]));
                 assert_eq!(n, CHUNK);

@@ -665,10 +665,16 @@ impl AtomicFile {
 /// `posix_fadvise(POSIX_FADV_DONTNEED)`; a hint: the file itself is untouched and stays
 /// readable). Its cached pages would otherwise have to be reclaimed while the new file is
 /// written, which made replacing a 2.8 GB output markedly slower than writing a new one.
+///
+/// It runs on a thread of its own, while the new file is written: when the old file's pages
+/// are still dirty (it was written moments ago), the kernel writes them out first, which
+/// took a fifth of a 6 h run's time when done in line.
 fn drop_cached_pages(target: &Path) {
     #[cfg(target_os = "linux")]
     if let Ok(f) = File::open(target) {
-        let _ = rustix::fs::fadvise(&f, 0, None, rustix::fs::Advice::DontNeed);
+        std::thread::spawn(move || {
+            let _ = rustix::fs::fadvise(&f, 0, None, rustix::fs::Advice::DontNeed);
+        });
     }
     #[cfg(not(target_os = "linux"))]
     let _ = target;

@@ -16,14 +16,14 @@
 //! deviation is ν/√(2τ). The output is specific force in m/s² on each present axis.
 
 use nalgebra::Vector3;
-use rand_distr::{Distribution, StandardNormal};
 
 use crate::model::equations::{eq3, evaluate, ModelForm, Prepared};
 use crate::model::part::Part;
 use crate::signal::chain::{clamp_fast, Filter, Temperature};
+use crate::signal::draws::{RandomSource, Randoms};
 use crate::signal::lowpass::LowPass;
 use crate::signal::noise::{turn_on_bias, SlowAxis, SlowNoise};
-use crate::stream::{stream, Process, StreamRng};
+use crate::stream::{stream, Process};
 use crate::world::scenario::Scenario;
 
 /// One output sample: specific force per axis, m/s² (absent axes are 0).
@@ -131,7 +131,7 @@ pub struct Simulator<S: Scenario> {
     config: SimConfig,
     total: u64,
     next: u64,
-    rngs: [StreamRng; 3],
+    randoms: Randoms,
     sigma: Vector3<f64>,
     mask: Vector3<f64>,
     full: Option<Box<FullChain>>,
@@ -140,7 +140,6 @@ pub struct Simulator<S: Scenario> {
 /// State of the full chain (see [`Chain`]).
 #[derive(Debug, Clone)]
 struct FullChain {
-    slow: [SlowAxis; 3],
     filters: [Option<Filter>; 3],
     /// Higher-order (or cascaded anti-alias) filters; an axis has a `filters` entry or a
     /// `lowpass` entry, never both.
@@ -188,18 +187,47 @@ impl<S: Scenario> Simulator<S> {
         let full = config
             .chain
             .any()
-            .then(|| Box::new(FullChain::new(&part, &config, &sigma)));
+            .then(|| Box::new(FullChain::new(&part, &config)));
+        let randoms = Randoms::Inline(match &full {
+            Some(f) => RandomSource::new(
+                rngs,
+                Some(slow_axes(&part, &config, &sigma)),
+                [0, 1, 2].map(|i| f.lowpass[i].as_ref().map_or(0, LowPass::draws)),
+            ),
+            None => RandomSource::new(rngs, None, [0; 3]),
+        });
         Ok(Simulator {
             part,
             scenario,
             config,
             total: n as u64,
             next: 0,
-            rngs,
+            randoms,
             sigma,
             mask,
             full,
         })
+    }
+
+    /// Draws the run's random numbers ahead on a thread of their own when `threads` ≥ 2
+    /// ([`crate::signal::draws`]), while the caller's thread evaluates the rest of the
+    /// chain: the same samples, bit for bit, at any thread count. Takes effect only before
+    /// the first sample is drawn (later, or with `threads` ≤ 1, the run stays on the
+    /// calling thread); returns whether the drawing thread was started.
+    pub fn draw_ahead(&mut self, threads: usize) -> bool {
+        if threads < 2 || self.next > 0 || matches!(self.randoms, Randoms::Ahead(_)) {
+            return false;
+        }
+        let inline = std::mem::replace(
+            &mut self.randoms,
+            Randoms::Inline(RandomSource::new(
+                [0, 1, 2].map(|a| stream(0, 0, a, Process::WhiteNoise)),
+                None,
+                [0; 3],
+            )),
+        );
+        self.randoms = inline.start_ahead(self.total);
+        true
     }
 
     /// Sets the temperature profile (used when [`Chain::temperature`] is on).
@@ -284,17 +312,16 @@ impl<S: Scenario> Simulator<S> {
         // in registers; each axis's stream is consumed in the same order as one draw per
         // sample would, so the bits do not depend on the block or chunk size.
         let mut noise = [[0.0f64; BLOCK]; 3];
+        let mut no_lp: [Vec<f64>; 3] = Default::default();
         let mut start = self.next;
         for block in out[..n].chunks_mut(BLOCK) {
             let m = block.len();
-            for ((rng, sigma), buf) in self
-                .rngs
-                .iter_mut()
-                .zip(self.sigma.iter())
-                .zip(noise.iter_mut())
-            {
+            let [e0, e1, e2] = &mut noise;
+            self.randoms
+                .block([e0, e1, e2], [&mut [], &mut [], &mut []], &mut no_lp, m);
+            for (sigma, buf) in self.sigma.iter().zip(noise.iter_mut()) {
                 for v in &mut buf[..m] {
-                    *v = sigma * normal(rng);
+                    *v *= sigma;
                 }
             }
             let (rate, scenario, mask) = (self.config.rate_hz, &self.scenario, self.mask);
@@ -333,7 +360,7 @@ impl<S: Scenario> Simulator<S> {
         let mut start = self.next;
         for block in out[..n].chunks_mut(BLOCK) {
             let m = block.len();
-            st.block_inputs(&mut self.rngs, &self.scenario, &k, &mut bufs, start, m);
+            st.block_inputs(&mut self.randoms, &self.scenario, &k, &mut bufs, start, m);
             st.block_model(&k, &mut bufs, m);
             st.apply_lowpass(&mut bufs.sx, m);
             st.block_output(&k, &bufs, &mut z, block);
@@ -528,17 +555,16 @@ impl FullChain {
     /// true specific force of samples `start … start + m − 1`.
     fn block_inputs<S: Scenario>(
         &mut self,
-        rngs: &mut [StreamRng; 3],
+        randoms: &mut Randoms,
         scenario: &S,
         k: &BlockConstants,
         b: &mut BlockBuffers,
         start: u64,
         m: usize,
     ) {
-        self.draw_block(rngs, &mut b.eps, m);
-        for (axis, buf) in self.slow.iter_mut().zip(b.sx.iter_mut()) {
-            axis.fill(&mut buf[..m]);
-        }
+        let [e0, e1, e2] = &mut b.eps;
+        let [s0, s1, s2] = &mut b.sx;
+        randoms.block([e0, e1, e2], [s0, s1, s2], &mut self.lowpass_eps, m);
         match k.fixed_dt {
             Some(d) => b.temp[..m].fill(d),
             None => self
@@ -621,29 +647,6 @@ impl FullChain {
         }
     }
 
-    /// One block's standard normal draws, `m` per axis into `eps`; a lowpass axis takes
-    /// all its draws (its order per sample) for the filter into `lowpass_eps` and leaves
-    /// zeros in `eps`.
-    fn draw_block(&mut self, rngs: &mut [StreamRng; 3], eps: &mut [[f64; BLOCK]; 3], m: usize) {
-        for (i, (rng, buf)) in rngs.iter_mut().zip(eps.iter_mut()).enumerate() {
-            match &self.lowpass[i] {
-                Some(lp) => {
-                    let e = &mut self.lowpass_eps[i];
-                    e.resize(m * lp.draws(), 0.0);
-                    for v in e.iter_mut() {
-                        *v = normal(rng);
-                    }
-                    buf[..m].fill(0.0);
-                }
-                None => {
-                    for v in &mut buf[..m] {
-                        *v = normal(rng);
-                    }
-                }
-            }
-        }
-    }
-
     /// The lowpass axes' filters stepped over the block's first `m` model outputs, in place.
     fn apply_lowpass(&mut self, sx: &mut [[f64; BLOCK]; 3], m: usize) {
         for (i, lp) in self.lowpass.iter_mut().enumerate() {
@@ -656,25 +659,10 @@ impl FullChain {
         }
     }
 
-    fn new(part: &Part, config: &SimConfig, sigma: &Vector3<f64>) -> FullChain {
+    fn new(part: &Part, config: &SimConfig) -> FullChain {
         let ch = config.chain;
         let dt = 1.0 / config.rate_hz;
         let scale = part.coefficients.dk_over_k.add_scalar(1.0);
-        let slow = [0, 1, 2].map(|i| {
-            let noise = if ch.slow_noise && part.axes.0[i] {
-                part.slow_noise[i]
-            } else {
-                SlowNoise::default()
-            };
-            SlowAxis::new(
-                &noise,
-                config.seed,
-                config.part_index,
-                i,
-                dt,
-                sigma[i] * sigma[i],
-            )
-        });
         let filters = [0, 1, 2].map(|i| {
             let nu = if config.noise {
                 part.noise_density_mps2_per_rthz[i] * scale[i]
@@ -708,7 +696,6 @@ impl FullChain {
             }
         });
         FullChain {
-            slow,
             filters,
             lowpass,
             lowpass_eps: Default::default(),
@@ -723,13 +710,28 @@ impl FullChain {
     }
 }
 
+/// Each axis's slow noise ([`SlowAxis`]; zero on absent axes and with the stage off).
+fn slow_axes(part: &Part, config: &SimConfig, sigma: &Vector3<f64>) -> [SlowAxis; 3] {
+    let (ch, dt) = (config.chain, 1.0 / config.rate_hz);
+    [0, 1, 2].map(|i| {
+        let noise = if ch.slow_noise && part.axes.0[i] {
+            part.slow_noise[i]
+        } else {
+            SlowNoise::default()
+        };
+        SlowAxis::new(
+            &noise,
+            config.seed,
+            config.part_index,
+            i,
+            dt,
+            sigma[i] * sigma[i],
+        )
+    })
+}
+
 /// Samples per noise block in [`Simulator::fill`].
 const BLOCK: usize = 256;
-
-#[inline(always)]
-fn normal(rng: &mut StreamRng) -> f64 {
-    StandardNormal.sample(rng)
-}
 
 /// Running mean and standard deviation (Welford), per axis.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -866,6 +868,89 @@ mod tests {
         for chunk in [7, 300, 8192] {
             assert_eq!(a, collect(full_sim(), chunk), "chunk {chunk}");
         }
+    }
+
+    /// A run of `seconds` at 1 kHz of the full ADXL335 chain with slow noise and a
+    /// temperature ramp, optionally behind a 4-pole anti-alias filter (a low-pass axis,
+    /// four draws per sample), optionally with its random numbers drawn ahead.
+    fn long_full(seconds: f64, anti_alias: bool, ahead: bool) -> Simulator<Still> {
+        let mut p = derive(
+            &crate::spec::catalog::get("adxl335").unwrap().unwrap(),
+            Convention::Datasheet,
+        );
+        for n in p.slow_noise.iter_mut() {
+            n.instability_floor_mps2 = 40e-6 * 9.80665;
+            n.instability_band_s = (0.1, 1000.0);
+            n.random_walk_mps2_rthz = 3e-6 * 9.80665;
+        }
+        if anti_alias {
+            p.anti_alias = Some((4, 200.0));
+        }
+        let cfg = SimConfig {
+            rate_hz: 1000.0,
+            duration_s: seconds,
+            seed: 11,
+            chain: Chain::full(),
+            ..SimConfig::default()
+        };
+        let mut s = Simulator::new(
+            Part::new(&p, Instance::Worst),
+            Still::new(Orientation::default(), 9.81),
+            cfg,
+        )
+        .unwrap();
+        s.set_temperature(Temperature::Ramp {
+            start_c: 25.0,
+            end_c: 85.0,
+            duration_s: seconds / 2.0,
+        });
+        assert_eq!(s.draw_ahead(if ahead { 2 } else { 1 }), ahead);
+        s
+    }
+
+    fn bits(v: &[Sample]) -> Vec<[u64; 3]> {
+        v.iter().map(|s| s.map(f64::to_bits)).collect()
+    }
+
+    #[test]
+    fn drawing_ahead_on_a_thread_never_changes_the_bits() {
+        // 100 s at 1 kHz: several of the drawing thread's chunks, the last one partial.
+        let n = 100_000;
+        assert!(n > 3 * crate::signal::draws::AHEAD_CHUNK);
+        for anti_alias in [false, true] {
+            let want = bits(&collect(long_full(100.0, anti_alias, false), 4096));
+            assert_eq!(want.len(), n);
+            for chunk in [1, 257, 40_000, n] {
+                let got = bits(&collect(long_full(100.0, anti_alias, true), chunk));
+                assert!(got == want, "anti-alias {anti_alias}, chunk {chunk}");
+            }
+        }
+        // The white-noise-only path (the paper's ideal sensor).
+        let cfg = SimConfig {
+            rate_hz: 1000.0,
+            duration_s: 100.0,
+            seed: 5,
+            ..SimConfig::default()
+        };
+        let want = bits(&collect(sim(cfg), 999));
+        let mut ahead = sim(cfg);
+        assert!(ahead.draw_ahead(3));
+        assert!(bits(&collect(ahead, 33_000)) == want);
+    }
+
+    #[test]
+    fn drawing_ahead_starts_only_before_the_first_sample() {
+        let mut s = long_full(1.0, false, false);
+        let mut buf = [[0.0; 3]; 10];
+        s.fill(&mut buf);
+        assert!(!s.draw_ahead(2), "a run under way stays on its thread");
+        let mut rest = bits(&buf);
+        rest.extend(bits(&collect(s, 100)));
+        assert!(rest == bits(&collect(long_full(1.0, false, false), 100)));
+        // A run dropped before its end stops its drawing thread (the test ends: no hang).
+        let mut s = long_full(100.0, false, true);
+        s.fill(&mut buf);
+        drop(s);
     }
 
     #[test]

@@ -1,0 +1,214 @@
+//! The random inputs of a run, drawn in line or ahead on a thread of their own.
+//!
+//! Every random number a run uses comes from per-axis streams ([`crate::stream`]) that
+//! depend on nothing but the seed, the part number and the axis: the white noise's standard
+//! normal draws ε (one per sample, or a low-pass filter's `d` per sample) and the slow noise
+//! (bias instability, Gauss–Markov bias, random walk: [`SlowAxis`]). They do not depend on
+//! the signal, so they can be drawn ahead of it. [`Randoms::Ahead`] does that on a second
+//! thread, in chunks of [`AHEAD_CHUNK`] samples passed through a queue, while the calling
+//! thread evaluates the model, the filters and the output stage. Each stream is consumed in
+//! the same order either way, so the samples are the same bits at any thread count.
+
+use std::sync::mpsc::{channel, sync_channel, Receiver, Sender};
+
+use rand_distr::{Distribution, StandardNormal};
+
+use crate::signal::noise::SlowAxis;
+use crate::stream::StreamRng;
+
+/// The streams themselves, drawn from in sample order.
+pub(crate) struct RandomSource {
+    rngs: [StreamRng; 3],
+    /// The slow noise per axis (`None` when the run has no slow-noise stage).
+    slow: Option<Box<[SlowAxis; 3]>>,
+    /// Normal draws per sample of a low-pass axis (0: the axis takes one draw per sample
+    /// into `eps`).
+    lp_draws: [usize; 3],
+}
+
+impl RandomSource {
+    pub(crate) fn new(
+        rngs: [StreamRng; 3],
+        slow: Option<[SlowAxis; 3]>,
+        lp_draws: [usize; 3],
+    ) -> RandomSource {
+        RandomSource {
+            rngs,
+            slow: slow.map(Box::new),
+            lp_draws,
+        }
+    }
+
+    /// The next `m` samples' random inputs: per axis `m` standard normals into `eps[i]`
+    /// (zeros on a low-pass axis, whose `m·d` draws go to `lp[i]`), and, when the run has
+    /// slow noise, `m` slow-noise values into `sx[i]`. Slices are at least `m` long.
+    fn draw(
+        &mut self,
+        eps: [&mut [f64]; 3],
+        sx: [&mut [f64]; 3],
+        lp: &mut [Vec<f64>; 3],
+        m: usize,
+    ) {
+        for (i, (rng, buf)) in self.rngs.iter_mut().zip(eps).enumerate() {
+            match self.lp_draws[i] {
+                0 => {
+                    for v in &mut buf[..m] {
+                        *v = normal(rng);
+                    }
+                }
+                d => {
+                    lp[i].resize(m * d, 0.0);
+                    for v in lp[i].iter_mut() {
+                        *v = normal(rng);
+                    }
+                    buf[..m].fill(0.0);
+                }
+            }
+        }
+        if let Some(slow) = self.slow.as_mut() {
+            for (axis, buf) in slow.iter_mut().zip(sx) {
+                axis.fill(&mut buf[..m]);
+            }
+        }
+    }
+}
+
+/// One chunk of random inputs drawn ahead: `len` samples.
+#[derive(Default)]
+struct Chunk {
+    eps: [Vec<f64>; 3],
+    sx: [Vec<f64>; 3],
+    lp: [Vec<f64>; 3],
+    len: usize,
+}
+
+/// Samples per chunk drawn ahead (large enough that handing a chunk over costs little
+/// beside drawing it; 8192 samples of a full chain are ≈ 0.4 MB).
+pub(crate) const AHEAD_CHUNK: usize = 32768;
+/// Chunks queued ahead of the consumer.
+const AHEAD_DEPTH: usize = 3;
+
+/// The random inputs of a run: drawn in line, or ahead on a thread of their own.
+pub(crate) enum Randoms {
+    /// Drawn by the caller, as needed.
+    Inline(RandomSource),
+    /// Drawn ahead by another thread.
+    Ahead(Ahead),
+}
+
+/// The consumer's end of a drawing thread.
+pub(crate) struct Ahead {
+    full: Receiver<Chunk>,
+    empty: Sender<Chunk>,
+    cur: Chunk,
+    at: usize,
+    lp_draws: [usize; 3],
+    slow: bool,
+}
+
+impl Randoms {
+    /// Moves the drawing of the next `total` samples' inputs to a thread of its own.
+    pub(crate) fn start_ahead(self, total: u64) -> Randoms {
+        let mut src = match self {
+            Randoms::Inline(s) => s,
+            ahead => return ahead,
+        };
+        let (full_tx, full) = sync_channel::<Chunk>(AHEAD_DEPTH);
+        let (empty, empty_rx) = channel::<Chunk>();
+        for _ in 0..=AHEAD_DEPTH {
+            empty.send(Chunk::default()).expect("receiver alive");
+        }
+        let (lp_draws, slow) = (src.lp_draws, src.slow.is_some());
+        std::thread::Builder::new()
+            .name("accelsim-draws".into())
+            .spawn(move || {
+                let mut left = total;
+                // Ends at the run's end, or when the simulator is gone (its channels closed).
+                while left > 0 {
+                    let Ok(mut c) = empty_rx.recv() else { break };
+                    let m = left.min(AHEAD_CHUNK as u64) as usize;
+                    for i in 0..3 {
+                        c.eps[i].resize(m, 0.0);
+                        c.sx[i].resize(if slow { m } else { 0 }, 0.0);
+                    }
+                    let Chunk { eps, sx, lp, .. } = &mut c;
+                    let [e0, e1, e2] = eps;
+                    let [s0, s1, s2] = sx;
+                    src.draw([e0, e1, e2], [s0, s1, s2], lp, m);
+                    c.len = m;
+                    left -= m as u64;
+                    if full_tx.send(c).is_err() {
+                        break;
+                    }
+                }
+            })
+            .expect("the operating system refused a thread for the random draws");
+        Randoms::Ahead(Ahead {
+            full,
+            empty,
+            cur: Chunk::default(),
+            at: 0,
+            lp_draws,
+            slow,
+        })
+    }
+
+    /// The next `m` samples' random inputs, as [`RandomSource::draw`] gives them (the same
+    /// values whether drawn here or ahead).
+    pub(crate) fn block(
+        &mut self,
+        eps: [&mut [f64]; 3],
+        sx: [&mut [f64]; 3],
+        lp: &mut [Vec<f64>; 3],
+        m: usize,
+    ) {
+        match self {
+            Randoms::Inline(src) => src.draw(eps, sx, lp, m),
+            Randoms::Ahead(a) => a.take(eps, sx, lp, m),
+        }
+    }
+}
+
+impl Ahead {
+    fn take(
+        &mut self,
+        eps: [&mut [f64]; 3],
+        sx: [&mut [f64]; 3],
+        lp: &mut [Vec<f64>; 3],
+        m: usize,
+    ) {
+        for (i, v) in lp.iter_mut().enumerate() {
+            v.resize(m * self.lp_draws[i], 0.0);
+        }
+        let mut done = 0;
+        while done < m {
+            if self.at == self.cur.len {
+                let next = self
+                    .full
+                    .recv()
+                    .expect("the random-draw thread ended before the run did");
+                let used = std::mem::replace(&mut self.cur, next);
+                // The thread may have finished the run's draws and gone.
+                let _ = self.empty.send(used);
+                self.at = 0;
+            }
+            let n = (m - done).min(self.cur.len - self.at);
+            let (a, b) = (self.at, self.at + n);
+            for i in 0..3 {
+                eps[i][done..done + n].copy_from_slice(&self.cur.eps[i][a..b]);
+                if self.slow {
+                    sx[i][done..done + n].copy_from_slice(&self.cur.sx[i][a..b]);
+                }
+                let d = self.lp_draws[i];
+                lp[i][done * d..(done + n) * d].copy_from_slice(&self.cur.lp[i][a * d..b * d]);
+            }
+            self.at = b;
+            done += n;
+        }
+    }
+}
+
+#[inline(always)]
+fn normal(rng: &mut StreamRng) -> f64 {
+    StandardNormal.sample(rng)
+}

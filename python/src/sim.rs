@@ -25,6 +25,12 @@ enum AnySim {
 }
 
 impl AnySim {
+    fn draw_ahead(&mut self, threads: usize) -> bool {
+        match self {
+            AnySim::Still(s) => s.draw_ahead(threads),
+            AnySim::Motion(s) => s.draw_ahead(threads),
+        }
+    }
     fn fill(&mut self, out: &mut [Sample]) -> usize {
         match self {
             AnySim::Still(s) => s.fill(out),
@@ -93,7 +99,7 @@ impl Simulation {
     #[pyo3(signature = (part, duration=None, rate=None, scenario=None, seed=0, stage="accel",
         truth=false, orientation=(0.0, 0.0, 0.0), site=SiteArg::Name("kyiv".into()), gravity_model="paper",
         ideal=false, noise=true, odr=None, supply=None, adc_bits=None, vref=None, temperature=None,
-        model="general"))]
+        model="general", threads=1))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         part: &Part,
@@ -114,7 +120,11 @@ impl Simulation {
         vref: Option<f64>,
         temperature: Option<TemperatureArg>,
         model: &str,
+        threads: usize,
     ) -> PyResult<Simulation> {
+        if threads == 0 {
+            return Err(value_error("threads 0: give at least 1"));
+        }
         let settings = Settings {
             duration,
             rate,
@@ -138,6 +148,7 @@ impl Simulation {
             }
             sim.set_temperature(t.temperature()?);
         }
+        sim.draw_ahead(threads);
         Ok(Simulation {
             sim,
             stage,

@@ -120,6 +120,19 @@ def test_chunks_are_the_whole_run():
     assert same_bits(np.concatenate([p.t for p in pieces]), whole.t)
 
 
+def test_threads_never_change_the_bits():
+    # 120 s at 1 kHz: several of the drawing thread's chunks, whole and in pieces.
+    kw = dict(duration=120, rate=1000, seed=4)
+    one = accelsim.simulate("ADXL335", **kw)
+    two = accelsim.simulate("ADXL335", threads=2, **kw)
+    assert len(one) == 120_000
+    assert same_bits(two, one)
+    pieces = list(accelsim.chunks("ADXL335", chunk=40_001, threads=3, **kw))
+    assert same_bits(np.concatenate(pieces), one)
+    with pytest.raises(ValueError, match="threads 0"):
+        accelsim.simulate("ADXL335", threads=0, **kw)
+
+
 def _main_thread_share_during(work) -> float:
     """The fraction of time inside calls of ``work`` (made by another thread) in which the
     main thread ran: the calls' insides, 20 ms cut off at each end, in 5 ms bins; a bin

@@ -10,6 +10,7 @@
 //! the same order either way, so the samples are the same bits at any thread count.
 
 use std::sync::mpsc::{channel, sync_channel, Receiver, Sender};
+use std::sync::Mutex;
 
 use rand_distr::{Distribution, StandardNormal};
 
@@ -98,7 +99,9 @@ pub(crate) enum Randoms {
 
 /// The consumer's end of a drawing thread.
 pub(crate) struct Ahead {
-    full: Receiver<Chunk>,
+    /// In a mutex only so that a simulator stays `Sync` (a Python object must be); it is
+    /// reached through `&mut self` (`get_mut`), never locked.
+    full: Mutex<Receiver<Chunk>>,
     empty: Sender<Chunk>,
     cur: Chunk,
     at: usize,
@@ -144,7 +147,7 @@ impl Randoms {
             })
             .expect("the operating system refused a thread for the random draws");
         Randoms::Ahead(Ahead {
-            full,
+            full: Mutex::new(full),
             empty,
             cur: Chunk::default(),
             at: 0,
@@ -185,6 +188,8 @@ impl Ahead {
             if self.at == self.cur.len {
                 let next = self
                     .full
+                    .get_mut()
+                    .expect("never locked, so never poisoned")
                     .recv()
                     .expect("the random-draw thread ended before the run did");
                 let used = std::mem::replace(&mut self.cur, next);

@@ -939,6 +939,19 @@ mod tests {
     }
 
     #[test]
+    fn a_simulator_drawing_ahead_may_move_and_be_shared_between_threads() {
+        // Compile-time: Send and Sync (a Python object must be both), whatever the scenario.
+        fn check<T: Send + Sync>(_: &T) {}
+        let s = long_full(1.0, false, true);
+        check(&s);
+        check(&Simulator::new(
+            s.part().clone(),
+            crate::world::motion::tumble(2, 1.0, 1.0, 1, 9.81).unwrap(),
+            *s.config(),
+        ));
+    }
+
+    #[test]
     fn drawing_ahead_starts_only_before_the_first_sample() {
         let mut s = long_full(1.0, false, false);
         let mut buf = [[0.0; 3]; 10];

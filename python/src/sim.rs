@@ -7,7 +7,7 @@ use accelsim::model::params::{derive, Params};
 use accelsim::signal::chain::{
     OutputStage, Stage, Temperature, MAX_TEMPERATURE_C, MIN_TEMPERATURE_C,
 };
-use accelsim::signal::sim::{Chain, Sample, SimConfig, Simulator};
+use accelsim::signal::sim::{AheadWork, Chain, Sample, SimConfig, Simulator};
 use accelsim::world::gravity::gravity_mps2;
 use accelsim::world::motion::Motion;
 use accelsim::world::scenario::{Orientation, Scenario, Still};
@@ -27,8 +27,8 @@ enum AnySim {
 impl AnySim {
     fn draw_ahead(&mut self, threads: usize) -> bool {
         match self {
-            AnySim::Still(s) => s.draw_ahead(threads),
-            AnySim::Motion(s) => s.draw_ahead(threads),
+            AnySim::Still(s) => s.draw_ahead(threads, AheadWork::Noise),
+            AnySim::Motion(s) => s.draw_ahead(threads, AheadWork::Noise),
         }
     }
     fn fill(&mut self, out: &mut [Sample]) -> usize {

@@ -11,7 +11,7 @@ use accelsim::model::part::{Part, Tolerance};
 use accelsim::signal::chain::{
     OutputStage, Stage, Temperature, MAX_TEMPERATURE_C, MIN_TEMPERATURE_C,
 };
-use accelsim::signal::sim::{Chain, SimConfig, Simulator};
+use accelsim::signal::sim::{AheadWork, Chain, SimConfig, Simulator};
 use accelsim::spec::units::Dimension;
 use accelsim::world::gravity::{gravity_mps2, GravityModel};
 use accelsim::world::scenario::{Scenario, Still};
@@ -362,7 +362,7 @@ fn progress_bar(total: u64, output: &str) -> ProgressBar {
 }
 
 /// Runs the simulation of any scenario and writes its output and plot.
-fn go<S: Scenario + Send>(
+fn go<S: Scenario + Clone + Send + 'static>(
     a: &Args,
     spec: &accelsim::spec::Spec,
     stage: &OutputStage,
@@ -392,6 +392,15 @@ fn go<S: Scenario + Send>(
     let mut recorder = a.plot.as_ref().map(|_| TraceRecorder::new(total, rate));
     let want_truth = a.truth || (show_truth && recorder.is_some());
     let threads = crate::limits::effective_threads(crate::limits::threads(a.threads));
+    // Writing a file costs the writing thread much time per sample (the kernel's copy into
+    // the page cache): the sensor equation then goes to the other thread too
+    // (docs/BENCHMARKS.md has both splits measured).
+    let to_file = a.output != "-" && std::fs::metadata(&a.output).map_or(true, |m| m.is_file());
+    let work = if to_file {
+        AheadWork::Model
+    } else {
+        AheadWork::Noise
+    };
     let axes = spec.axes;
     let mut pump = |w: &mut dyn Write| -> Result<()> {
         let (suffix, scale) = match stage.stage() {
@@ -423,7 +432,7 @@ fn go<S: Scenario + Send>(
             Ok(())
         };
         let produce = |sim: &mut Simulator<S>, b: &mut Batch| produce(sim, stage, want_truth, b);
-        pipeline(&mut sim, threads, produce, consume, want_truth)?;
+        pipeline(&mut sim, threads, produce, consume, want_truth, work)?;
         writer.finish()?;
         Ok(())
     };
@@ -512,21 +521,23 @@ fn produce<S: Scenario>(
 
 /// Runs `produce` until the run ends and hands each chunk, in order, to `consume`.
 ///
-/// With one thread, everything in turn on this one. With two, the random numbers are drawn
-/// ahead on a second thread ([`Simulator::draw_ahead`]) and the rest in turn here. With
+/// With one thread, everything in turn on this one. With two, the random numbers (and, per
+/// `work`, the sensor equation) are computed ahead on a second thread
+/// ([`Simulator::draw_ahead`]) and the rest in turn here. With
 /// three or more, also the simulation runs on a thread of its own while this one writes:
 /// the chunks pass through a queue of [`PIPELINE_DEPTH`] buffers, in order. The output is
 /// the same bytes at any thread count (each chunk is computed by the same code from the
 /// same state; only where it runs changes). A failed `consume` (a full disk, a closed
 /// pipe) stops the simulation at its next chunk.
-fn pipeline<S: Scenario + Send>(
+fn pipeline<S: Scenario + Clone + Send + 'static>(
     sim: &mut Simulator<S>,
     threads: usize,
     mut produce: impl FnMut(&mut Simulator<S>, &mut Batch) -> bool + Send,
     mut consume: impl FnMut(&Batch) -> Result<()>,
     want_truth: bool,
+    work: AheadWork,
 ) -> Result<()> {
-    sim.draw_ahead(threads);
+    sim.draw_ahead(threads, work);
     if threads <= 2 {
         let mut b = Batch::new(want_truth);
         while produce(sim, &mut b) {

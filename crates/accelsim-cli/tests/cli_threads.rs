@@ -1,7 +1,8 @@
 //! `simulate --threads`: the output is the same bytes at any thread count, for every kind of
-//! run (white noise only, the full chain, a low-pass axis, a scenario with truth columns,
-//! ADC counts, a digital part, CSV, NPY and standard output), and a failed write ends a
-//! threaded run cleanly.
+//! run (white noise only, the full chain, a low-pass axis under a temperature ramp, a
+//! scenario with truth columns, ADC counts, a digital part, CSV, NPY, standard output: the
+//! files take the split with the sensor equation on the second thread, standard output and
+//! devices the noise-only one), and a failed write ends a threaded run cleanly.
 
 mod common;
 
@@ -63,6 +64,8 @@ fn low_pass_counts_are_the_same_at_any_thread_count() {
             "counts",
             "--seed",
             "9",
+            "--temperature",
+            "ramp:25degC..85degC/60s",
         ],
         "a.npy",
     );

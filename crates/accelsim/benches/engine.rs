@@ -17,7 +17,7 @@ use accelsim::world::motion::{Motion, Segment};
 
 use accelsim::model::params::{derive, Convention};
 use accelsim::model::part::{Instance, Part, Tolerance};
-use accelsim::signal::sim::{Chain, Sample, SimConfig, Simulator};
+use accelsim::signal::sim::{AheadWork, Chain, Sample, SimConfig, Simulator};
 use accelsim::stream::{stream, Process, StreamRng};
 use accelsim::world::scenario::{Orientation, Still};
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
@@ -136,17 +136,23 @@ fn engine(c: &mut Criterion) {
                 black_box(&buf);
             })
         });
-        // The same with its random numbers drawn ahead on a second thread (two cores).
-        let mut sim = full();
-        assert!(sim.draw_ahead(2));
-        g.bench_function("adxl335_full_chain_1khz_draw_ahead", |b| {
-            b.iter(|| {
-                let n = sim.fill(black_box(&mut buf[..]));
-                assert_eq!(n, CHUNK);
-                stage.convert_block(&mut buf);
-                black_box(&buf);
-            })
-        });
+        // The same with part of the chain on a second thread (two cores): the random
+        // numbers, or also the sensor equation.
+        for (name, work) in [
+            ("adxl335_full_chain_1khz_ahead_noise", AheadWork::Noise),
+            ("adxl335_full_chain_1khz_ahead_model", AheadWork::Model),
+        ] {
+            let mut sim = full();
+            assert!(sim.draw_ahead(2, work));
+            g.bench_function(name, |b| {
+                b.iter(|| {
+                    let n = sim.fill(black_box(&mut buf[..]));
+                    assert_eq!(n, CHUNK);
+                    stage.convert_block(&mut buf);
+                    black_box(&buf);
+                })
+            });
+        }
     }
 
     // Scenario cost: the same ideal part (white noise only) still, tumbling, and under

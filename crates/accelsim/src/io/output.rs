@@ -233,7 +233,10 @@ impl<W: Write> SampleWriter<W> {
                 "more samples than the header announced",
             ));
         }
-        self.line.clear();
+        match self.format {
+            Format::Npy if self.axes.len() == 3 && truth.is_none() => {}
+            _ => self.line.clear(),
+        }
         match self.format {
             Format::Npy if self.axes.len() == 3 && truth.is_none() => self.pack_npy3(samples),
             Format::Npy => self.pack_npy(samples, truth),
@@ -247,6 +250,8 @@ impl<W: Write> SampleWriter<W> {
     /// doubles written straight into their 32 bytes of the chunk buffer.
     fn pack_npy3(&mut self, samples: &[Sample]) {
         let (scale, rate, first) = (self.scale, self.rate_hz, self.row);
+        // Every byte is written below: the buffer is only zeroed when it grows (chunks of
+        // one size reuse it as it is).
         self.line.resize(32 * samples.len(), 0);
         for (k, (dst, s)) in self.line.chunks_exact_mut(32).zip(samples).enumerate() {
             let t = (first + k as u64) as f64 / rate;

@@ -40,10 +40,15 @@ impl RandomSource {
         }
     }
 
+    /// Normal draws per sample of each axis's low-pass filter (0: none).
+    pub(crate) fn lp_draws(&self) -> [usize; 3] {
+        self.lp_draws
+    }
+
     /// The next `m` samples' random inputs: per axis `m` standard normals into `eps[i]`
     /// (zeros on a low-pass axis, whose `m·d` draws go to `lp[i]`), and, when the run has
     /// slow noise, `m` slow-noise values into `sx[i]`. Slices are at least `m` long.
-    fn draw(
+    pub(crate) fn draw(
         &mut self,
         eps: [&mut [f64]; 3],
         sx: [&mut [f64]; 3],
@@ -74,7 +79,7 @@ impl RandomSource {
     }
 }
 
-/// One chunk of random inputs drawn ahead: `len` samples.
+/// One chunk of inputs computed ahead: `len` samples.
 #[derive(Default)]
 struct Chunk {
     eps: [Vec<f64>; 3],
@@ -93,9 +98,17 @@ const AHEAD_DEPTH: usize = 3;
 pub(crate) enum Randoms {
     /// Drawn by the caller, as needed.
     Inline(RandomSource),
-    /// Drawn ahead by another thread.
+    /// Computed ahead by another thread.
     Ahead(Ahead),
+    /// Moved out for a moment ([`crate::signal::sim::Simulator::draw_ahead`]).
+    Taken,
 }
+
+/// What a drawing thread computes for each chunk: `(eps, sx, lp, m)` as
+/// [`RandomSource::draw`] fills them (the full chain's thread goes on to put the model
+/// output in `sx`).
+pub(crate) type Producer =
+    Box<dyn FnMut([&mut [f64]; 3], [&mut [f64]; 3], &mut [Vec<f64>; 3], usize) + Send>;
 
 /// The consumer's end of a drawing thread.
 pub(crate) struct Ahead {
@@ -107,21 +120,26 @@ pub(crate) struct Ahead {
     at: usize,
     lp_draws: [usize; 3],
     slow: bool,
+    modelled: bool,
 }
 
-impl Randoms {
-    /// Moves the drawing of the next `total` samples' inputs to a thread of its own.
-    pub(crate) fn start_ahead(self, total: u64) -> Randoms {
-        let mut src = match self {
-            Randoms::Inline(s) => s,
-            ahead => return ahead,
-        };
+impl Ahead {
+    /// Starts a thread that runs `produce` over the next `total` samples, a chunk of
+    /// [`AHEAD_CHUNK`] at a time, ahead of the consumer; `lp_draws` as
+    /// [`RandomSource::lp_draws`], `sx` whether `produce` fills `sx`, `modelled` whether it
+    /// puts the model output there (not the slow noise).
+    pub(crate) fn start(
+        total: u64,
+        lp_draws: [usize; 3],
+        sx: bool,
+        modelled: bool,
+        mut produce: Producer,
+    ) -> Ahead {
         let (full_tx, full) = sync_channel::<Chunk>(AHEAD_DEPTH);
         let (empty, empty_rx) = channel::<Chunk>();
         for _ in 0..=AHEAD_DEPTH {
             empty.send(Chunk::default()).expect("receiver alive");
         }
-        let (lp_draws, slow) = (src.lp_draws, src.slow.is_some());
         std::thread::Builder::new()
             .name("accelsim-draws".into())
             .spawn(move || {
@@ -132,12 +150,12 @@ impl Randoms {
                     let m = left.min(AHEAD_CHUNK as u64) as usize;
                     for i in 0..3 {
                         c.eps[i].resize(m, 0.0);
-                        c.sx[i].resize(if slow { m } else { 0 }, 0.0);
+                        c.sx[i].resize(if sx { m } else { 0 }, 0.0);
                     }
                     let Chunk { eps, sx, lp, .. } = &mut c;
                     let [e0, e1, e2] = eps;
                     let [s0, s1, s2] = sx;
-                    src.draw([e0, e1, e2], [s0, s1, s2], lp, m);
+                    produce([e0, e1, e2], [s0, s1, s2], lp, m);
                     c.len = m;
                     left -= m as u64;
                     if full_tx.send(c).is_err() {
@@ -146,34 +164,26 @@ impl Randoms {
                 }
             })
             .expect("the operating system refused a thread for the random draws");
-        Randoms::Ahead(Ahead {
+        Ahead {
             full: Mutex::new(full),
             empty,
             cur: Chunk::default(),
             at: 0,
             lp_draws,
-            slow,
-        })
-    }
-
-    /// The next `m` samples' random inputs, as [`RandomSource::draw`] gives them (the same
-    /// values whether drawn here or ahead).
-    pub(crate) fn block(
-        &mut self,
-        eps: [&mut [f64]; 3],
-        sx: [&mut [f64]; 3],
-        lp: &mut [Vec<f64>; 3],
-        m: usize,
-    ) {
-        match self {
-            Randoms::Inline(src) => src.draw(eps, sx, lp, m),
-            Randoms::Ahead(a) => a.take(eps, sx, lp, m),
+            slow: sx,
+            modelled,
         }
     }
 }
 
 impl Ahead {
-    fn take(
+    /// Whether the thread computes the model output (else only the noise).
+    pub(crate) fn modelled(&self) -> bool {
+        self.modelled
+    }
+
+    /// The next `m` samples of what the thread computed, into the caller's slices.
+    pub(crate) fn take(
         &mut self,
         eps: [&mut [f64]; 3],
         sx: [&mut [f64]; 3],

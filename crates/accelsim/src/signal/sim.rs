@@ -20,7 +20,7 @@ use nalgebra::Vector3;
 use crate::model::equations::{eq3, evaluate, ModelForm, Prepared};
 use crate::model::part::Part;
 use crate::signal::chain::{clamp_fast, Filter, Temperature};
-use crate::signal::draws::{RandomSource, Randoms};
+use crate::signal::draws::{Ahead, Producer, RandomSource, Randoms};
 use crate::signal::lowpass::LowPass;
 use crate::signal::noise::{turn_on_bias, SlowAxis, SlowNoise};
 use crate::stream::{stream, Process};
@@ -209,29 +209,49 @@ impl<S: Scenario> Simulator<S> {
         })
     }
 
-    /// Draws the run's random numbers ahead on a thread of their own when `threads` ≥ 2
-    /// ([`crate::signal::draws`]), while the caller's thread evaluates the rest of the
-    /// chain: the same samples, bit for bit, at any thread count. Takes effect only before
-    /// the first sample is drawn (later, or with `threads` ≤ 1, the run stays on the
-    /// calling thread); returns whether the drawing thread was started.
-    pub fn draw_ahead(&mut self, threads: usize) -> bool {
-        if threads < 2 || self.next > 0 || matches!(self.randoms, Randoms::Ahead(_)) {
+    /// Moves part of the run to a thread of its own when `threads` ≥ 2
+    /// ([`crate::signal::draws`]): the white and slow noise, and with [`AheadWork::Model`]
+    /// also the true specific force, the temperature and the sensor equation, computed
+    /// ahead while the calling thread runs the rest of the chain and whatever it does with
+    /// the samples. The same samples, bit for bit, at any thread count and either split.
+    /// Takes effect only before the first sample is drawn (later, or with `threads` ≤ 1,
+    /// the run stays on the calling thread); returns whether the thread was started. Set
+    /// the temperature profile first.
+    pub fn draw_ahead(&mut self, threads: usize, work: AheadWork) -> bool
+    where
+        S: Clone + Send + 'static,
+    {
+        if threads < 2 || self.next > 0 {
             return false;
         }
-        let inline = std::mem::replace(
-            &mut self.randoms,
-            Randoms::Inline(RandomSource::new(
-                [0, 1, 2].map(|a| stream(0, 0, a, Process::WhiteNoise)),
-                None,
-                [0; 3],
-            )),
-        );
-        self.randoms = inline.start_ahead(self.total);
+        let Randoms::Inline(mut src) = std::mem::replace(&mut self.randoms, Randoms::Taken) else {
+            unreachable!("a run that has not started draws in line")
+        };
+        let lp_draws = src.lp_draws();
+        let ahead = match (self.full.as_deref(), work) {
+            (Some(st), AheadWork::Model) => {
+                let k = BlockConstants::new(st, &self.part, &self.config, &self.sigma, &self.mask);
+                let produce = modelled_inputs(st.clone(), k, self.scenario.clone(), src);
+                Ahead::start(self.total, lp_draws, true, true, produce)
+            }
+            (full, _) => {
+                let produce: Producer = Box::new(move |e, s, l, m| src.draw(e, s, l, m));
+                Ahead::start(self.total, lp_draws, full.is_some(), false, produce)
+            }
+        };
+        self.randoms = Randoms::Ahead(ahead);
         true
     }
 
     /// Sets the temperature profile (used when [`Chain::temperature`] is on).
+    ///
+    /// # Panics
+    /// After [`Simulator::draw_ahead`] has started its thread (which evaluates the profile).
     pub fn set_temperature(&mut self, t: Temperature) {
+        assert!(
+            !matches!(self.randoms, Randoms::Ahead(_)),
+            "set the temperature profile before draw_ahead"
+        );
         if let Some(f) = self.full.as_mut() {
             f.temperature = t;
         }
@@ -317,8 +337,12 @@ impl<S: Scenario> Simulator<S> {
         for block in out[..n].chunks_mut(BLOCK) {
             let m = block.len();
             let [e0, e1, e2] = &mut noise;
-            self.randoms
-                .block([e0, e1, e2], [&mut [], &mut [], &mut []], &mut no_lp, m);
+            let eps = [e0, e1, e2].map(|e| &mut e[..m]);
+            match &mut self.randoms {
+                Randoms::Inline(src) => src.draw(eps, [&mut [], &mut [], &mut []], &mut no_lp, m),
+                Randoms::Ahead(a) => a.take(eps, [&mut [], &mut [], &mut []], &mut no_lp, m),
+                Randoms::Taken => unreachable!("draw_ahead restores the randoms"),
+            }
             for (sigma, buf) in self.sigma.iter().zip(noise.iter_mut()) {
                 for v in &mut buf[..m] {
                     *v *= sigma;
@@ -360,8 +384,24 @@ impl<S: Scenario> Simulator<S> {
         let mut start = self.next;
         for block in out[..n].chunks_mut(BLOCK) {
             let m = block.len();
-            st.block_inputs(&mut self.randoms, &self.scenario, &k, &mut bufs, start, m);
-            st.block_model(&k, &mut bufs, m);
+            match &mut self.randoms {
+                Randoms::Inline(src) => {
+                    st.block_inputs(src, &self.scenario, &k, &mut bufs, start, m);
+                    st.block_model(&k, &mut bufs, m);
+                }
+                // The drawing thread has drawn the noise and, with `Model`, run the same
+                // two steps.
+                Randoms::Ahead(a) => {
+                    let [e0, e1, e2] = &mut bufs.eps;
+                    let [s0, s1, s2] = &mut bufs.sx;
+                    a.take([e0, e1, e2], [s0, s1, s2], &mut st.lowpass_eps, m);
+                    if !a.modelled() {
+                        st.block_conditions(&self.scenario, &k, &mut bufs, start, m);
+                        st.block_model(&k, &mut bufs, m);
+                    }
+                }
+                Randoms::Taken => unreachable!("draw_ahead restores the randoms"),
+            }
             st.apply_lowpass(&mut bufs.sx, m);
             st.block_output(&k, &bufs, &mut z, block);
             start += m as u64;
@@ -555,7 +595,7 @@ impl FullChain {
     /// true specific force of samples `start … start + m − 1`.
     fn block_inputs<S: Scenario>(
         &mut self,
-        randoms: &mut Randoms,
+        randoms: &mut RandomSource,
         scenario: &S,
         k: &BlockConstants,
         b: &mut BlockBuffers,
@@ -564,7 +604,20 @@ impl FullChain {
     ) {
         let [e0, e1, e2] = &mut b.eps;
         let [s0, s1, s2] = &mut b.sx;
-        randoms.block([e0, e1, e2], [s0, s1, s2], &mut self.lowpass_eps, m);
+        randoms.draw([e0, e1, e2], [s0, s1, s2], &mut self.lowpass_eps, m);
+        self.block_conditions(scenario, k, b, start, m);
+    }
+
+    /// Step 1 without the draws: ΔT and the true specific force of samples
+    /// `start … start + m − 1`.
+    fn block_conditions<S: Scenario>(
+        &mut self,
+        scenario: &S,
+        k: &BlockConstants,
+        b: &mut BlockBuffers,
+        start: u64,
+        m: usize,
+    ) {
         match k.fixed_dt {
             Some(d) => b.temp[..m].fill(d),
             None => self
@@ -710,6 +763,39 @@ impl FullChain {
     }
 }
 
+/// The drawing thread's work for the full chain ([`Simulator::draw_ahead`]): steps 1 and 2
+/// of [`Simulator::fill_full`] ([`FullChain::block_inputs`], [`FullChain::block_model`]) on
+/// its own copy of the chain, a block at a time, the draws `eps`, the model output in `sx`
+/// and the low-pass draws in `lp`: the same operations in the same order as in line.
+fn modelled_inputs<S: Scenario + Send + 'static>(
+    mut st: FullChain,
+    k: BlockConstants,
+    scenario: S,
+    mut src: RandomSource,
+) -> Producer {
+    let mut bufs = Box::<BlockBuffers>::default();
+    let mut start = 0u64;
+    Box::new(move |eps, sx, lp, m| {
+        let d = src.lp_draws();
+        for (i, v) in lp.iter_mut().enumerate() {
+            v.resize(m * d[i], 0.0);
+        }
+        let mut done = 0;
+        while done < m {
+            let b = (m - done).min(BLOCK);
+            st.block_inputs(&mut src, &scenario, &k, &mut bufs, start, b);
+            st.block_model(&k, &mut bufs, b);
+            for i in 0..3 {
+                eps[i][done..done + b].copy_from_slice(&bufs.eps[i][..b]);
+                sx[i][done..done + b].copy_from_slice(&bufs.sx[i][..b]);
+                lp[i][done * d[i]..(done + b) * d[i]].copy_from_slice(&st.lowpass_eps[i]);
+            }
+            start += b as u64;
+            done += b;
+        }
+    })
+}
+
 /// Each axis's slow noise ([`SlowAxis`]; zero on absent axes and with the stage off).
 fn slow_axes(part: &Part, config: &SimConfig, sigma: &Vector3<f64>) -> [SlowAxis; 3] {
     let (ch, dt) = (config.chain, 1.0 / config.rate_hz);
@@ -728,6 +814,19 @@ fn slow_axes(part: &Part, config: &SimConfig, sigma: &Vector3<f64>) -> [SlowAxis
             sigma[i] * sigma[i],
         )
     })
+}
+
+/// What [`Simulator::draw_ahead`] moves to its thread.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum AheadWork {
+    /// The random numbers only. Best when the caller's own work per sample is light (the
+    /// samples kept in memory, or written where writing costs little).
+    Noise,
+    /// Also the true specific force, the temperature and the sensor equation (with the
+    /// full chain; otherwise as `Noise`). Best when the caller spends much of its time on
+    /// each sample, e.g. writing it to a file.
+    Model,
 }
 
 /// Samples per noise block in [`Simulator::fill`].
@@ -873,7 +972,7 @@ mod tests {
     /// A run of `seconds` at 1 kHz of the full ADXL335 chain with slow noise and a
     /// temperature ramp, optionally behind a 4-pole anti-alias filter (a low-pass axis,
     /// four draws per sample), optionally with its random numbers drawn ahead.
-    fn long_full(seconds: f64, anti_alias: bool, ahead: bool) -> Simulator<Still> {
+    fn long_full(seconds: f64, anti_alias: bool, ahead: Option<AheadWork>) -> Simulator<Still> {
         let mut p = derive(
             &crate::spec::catalog::get("adxl335").unwrap().unwrap(),
             Convention::Datasheet,
@@ -904,7 +1003,9 @@ mod tests {
             end_c: 85.0,
             duration_s: seconds / 2.0,
         });
-        assert_eq!(s.draw_ahead(if ahead { 2 } else { 1 }), ahead);
+        if let Some(work) = ahead {
+            assert!(s.draw_ahead(2, work));
+        }
         s
     }
 
@@ -918,11 +1019,16 @@ mod tests {
         let n = 100_000;
         assert!(n > 3 * crate::signal::draws::AHEAD_CHUNK);
         for anti_alias in [false, true] {
-            let want = bits(&collect(long_full(100.0, anti_alias, false), 4096));
+            let want = bits(&collect(long_full(100.0, anti_alias, None), 4096));
             assert_eq!(want.len(), n);
-            for chunk in [1, 257, 40_000, n] {
-                let got = bits(&collect(long_full(100.0, anti_alias, true), chunk));
-                assert!(got == want, "anti-alias {anti_alias}, chunk {chunk}");
+            for work in [AheadWork::Noise, AheadWork::Model] {
+                for chunk in [1, 257, 40_000, n] {
+                    let got = bits(&collect(long_full(100.0, anti_alias, Some(work)), chunk));
+                    assert!(
+                        got == want,
+                        "anti-alias {anti_alias}, {work:?}, chunk {chunk}"
+                    );
+                }
             }
         }
         // The white-noise-only path (the paper's ideal sensor).
@@ -933,16 +1039,18 @@ mod tests {
             ..SimConfig::default()
         };
         let want = bits(&collect(sim(cfg), 999));
-        let mut ahead = sim(cfg);
-        assert!(ahead.draw_ahead(3));
-        assert!(bits(&collect(ahead, 33_000)) == want);
+        for work in [AheadWork::Noise, AheadWork::Model] {
+            let mut ahead = sim(cfg);
+            assert!(ahead.draw_ahead(3, work));
+            assert!(bits(&collect(ahead, 33_000)) == want, "{work:?}");
+        }
     }
 
     #[test]
     fn a_simulator_drawing_ahead_may_move_and_be_shared_between_threads() {
         // Compile-time: Send and Sync (a Python object must be both), whatever the scenario.
         fn check<T: Send + Sync>(_: &T) {}
-        let s = long_full(1.0, false, true);
+        let s = long_full(1.0, false, Some(AheadWork::Model));
         check(&s);
         check(&Simulator::new(
             s.part().clone(),
@@ -953,15 +1061,19 @@ mod tests {
 
     #[test]
     fn drawing_ahead_starts_only_before_the_first_sample() {
-        let mut s = long_full(1.0, false, false);
+        let mut s = long_full(1.0, false, None);
         let mut buf = [[0.0; 3]; 10];
         s.fill(&mut buf);
-        assert!(!s.draw_ahead(2), "a run under way stays on its thread");
+        assert!(
+            !s.draw_ahead(2, AheadWork::Noise),
+            "a run under way stays on its thread"
+        );
         let mut rest = bits(&buf);
         rest.extend(bits(&collect(s, 100)));
-        assert!(rest == bits(&collect(long_full(1.0, false, false), 100)));
+        assert!(rest == bits(&collect(long_full(1.0, false, None), 100)));
+        assert!(!long_full(1.0, false, None).draw_ahead(1, AheadWork::Model));
         // A run dropped before its end stops its drawing thread (the test ends: no hang).
-        let mut s = long_full(100.0, false, true);
+        let mut s = long_full(100.0, false, Some(AheadWork::Model));
         s.fill(&mut buf);
         drop(s);
     }

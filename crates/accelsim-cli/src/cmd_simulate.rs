@@ -172,6 +172,10 @@ pub struct Args {
     /// is the same bytes at any thread count.
     #[arg(long)]
     threads: Option<usize>,
+    /// Benchmarks only (bench/threads.sh): the second thread's share, `noise` or `model`,
+    /// instead of the choice by output (a file: model; otherwise noise).
+    #[arg(long, hide = true, value_parser = ["noise", "model"])]
+    ahead_work: Option<String>,
 }
 
 const CHUNK: usize = 32768;
@@ -396,10 +400,11 @@ fn go<S: Scenario + Clone + Send + 'static>(
     // the page cache): the sensor equation then goes to the other thread too
     // (docs/BENCHMARKS.md has both splits measured).
     let to_file = a.output != "-" && std::fs::metadata(&a.output).map_or(true, |m| m.is_file());
-    let work = if to_file {
-        AheadWork::Model
-    } else {
-        AheadWork::Noise
+    let work = match a.ahead_work.as_deref() {
+        Some("model") => AheadWork::Model,
+        Some(_) => AheadWork::Noise,
+        None if to_file => AheadWork::Model,
+        None => AheadWork::Noise,
     };
     let axes = spec.axes;
     let mut pump = |w: &mut dyn Write| -> Result<()> {

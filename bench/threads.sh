@@ -1,0 +1,85 @@
+#!/usr/bin/env bash
+# `accelsim simulate --threads`: whole-process wall time at 1, 2 and 3 threads, and the
+# two splits of the second thread's work, to a new file, over an existing file, and to
+# /dev/null (no write cost), interleaved so every case sees the same machine load.
+#
+#   bash bench/threads.sh                    # 24 h at 1 kHz (86.4 M samples, 2.76 GB NPY), REPS=3
+#   DUR=6h REPS=5 bash bench/threads.sh
+#   CASES="t1-new t2-new" bash bench/threads.sh   # a subset
+#
+# Cases (F under $TMPDIR, default /tmp):
+#   tN-new       accelsim simulate ADXL335 --duration $DUR --rate 1kHz --threads N -o F.npy (F absent)
+#   tN-replace   the same over the previous run's F.npy
+#   tN-null      the same to /dev/null (--format npy)
+#   t2m-null, t2n-new, t2n-replace
+#                --threads 2 with the other split than the default for that output
+#                (the hidden --ahead-work model|noise; a file defaults to model, /dev/null to noise)
+# Every output is compared with the single-thread one (cmp): a difference stops the script.
+set -euo pipefail
+trap 'rc=$?; echo "threads.sh: FAILED (exit $rc) at line $LINENO: $BASH_COMMAND" >&2; exit $rc' ERR
+set -E
+
+cd "$(dirname "${BASH_SOURCE[0]}")/.."
+REPS=${REPS:-3}
+DUR=${DUR:-24h}
+TMP=${TMPDIR:-/tmp}
+WORK=$(mktemp -d "$TMP/accelsim-threads.XXXXXX")
+trap 'rm -rf "$WORK"' EXIT
+if ! /usr/bin/time -f %e -o /dev/null true 2>/dev/null; then
+    echo "needs GNU time (/usr/bin/time): apt-get install time" >&2
+    exit 1
+fi
+cargo build --release -p accelsim-cli 2>&1 | tail -n 1
+BIN=target/release/accelsim
+SIM=(simulate ADXL335 --duration "$DUR" --rate 1kHz)
+echo "machine: $(nproc) cores, $(lscpu | sed -n 's/^Model name: *//p'); $(df -T "$WORK" | awk 'NR==2 {print $2}') at $WORK"
+echo "date:    $(date -u +%Y-%m-%dT%H:%M:%SZ); load: $(uptime | sed 's/.*load average: //')"
+"$BIN" "${SIM[@]}" --threads 1 -o "$WORK/ref.npy" 2>/dev/null
+N=$((($(stat -c %s "$WORK/ref.npy") - 128) / 32))
+echo "run:     $BIN ${SIM[*]}: $N samples"
+
+RES=$WORK/res.tsv
+: >"$RES"
+timed() { # CASE CMD...
+    local case=$1
+    shift
+    /usr/bin/time -f '%e %U %S' -o "$WORK/t" "$@" 2>/dev/null >/dev/null
+    read -r wall user sys <"$WORK/t"
+    printf '%s\t%s\t%s\n' "$case" "$wall" "$(echo "$user + $sys" | bc -l)" >>"$RES"
+    printf '  %-12s %7.2f s  %6.1f M samples/s  CPU %6.2f s\n' "$case" "$wall" \
+        "$(echo "$N / $wall / 1000000" | bc -l)" "$(echo "$user + $sys" | bc -l)"
+}
+one() { # CASE
+    local c=$1 t=${1:1:1} extra=() f
+    case $c in t2m-*) extra=(--ahead-work model) ;; t2n-*) extra=(--ahead-work noise) ;; esac
+    f="$WORK/$c.npy"
+    case $c in
+    *-new) rm -f "$f"; sync; timed "$c" "$BIN" "${SIM[@]}" --threads "$t" "${extra[@]}" -o "$f" ;;
+    *-replace) [ -f "$f" ] || cp "$WORK/ref.npy" "$f"; sync
+        timed "$c" "$BIN" "${SIM[@]}" --threads "$t" "${extra[@]}" -o "$f" ;;
+    *-null) timed "$c" "$BIN" "${SIM[@]}" --threads "$t" "${extra[@]}" --format npy -o /dev/null ;;
+    esac
+    case $c in *-null) ;; *) cmp -s "$f" "$WORK/ref.npy" || { echo "$c: output differs from --threads 1" >&2; exit 1; } ;; esac
+}
+read -r -a CASES <<<"${CASES:-t1-new t2-new t2n-new t3-new t1-replace t2-replace t2n-replace t3-replace t1-null t2-null t2m-null t3-null}"
+for r in $(seq 1 "$REPS"); do
+    echo "rep $r (load $(uptime | sed 's/.*load average: //'))"
+    k=${#CASES[@]}
+    for j in $(seq 0 $((k - 1))); do one "${CASES[$(((j + r) % k))]}"; done
+done
+echo
+echo "load after: $(uptime | sed 's/.*load average: //')"
+python3 - "$RES" "$N" <<'PY'
+import statistics, sys
+rows = {}
+for line in open(sys.argv[1]):
+    c, w, cpu = line.split("\t")
+    rows.setdefault(c, []).append((float(w), float(cpu)))
+n = int(sys.argv[2])
+med = {c: statistics.median(w for w, _ in v) for c, v in rows.items()}
+print(f"{'case':12} {'median s':>9} {'M samples/s':>12} {'median CPU s':>13}  speed-up over t1")
+for c, v in rows.items():
+    base = "t1-" + c.split("-")[1]
+    up = f"{med[base] / med[c]:.2f}" if base in med else ""
+    print(f"{c:12} {med[c]:9.2f} {n / med[c] / 1e6:12.1f} {statistics.median(x for _, x in v):13.2f}  {up}")
+PY

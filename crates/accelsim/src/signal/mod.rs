@@ -10,7 +10,7 @@
 //! [`sim`] the engine that streams samples into a caller's buffer.
 
 pub mod chain;
-pub(crate) mod draws;
+pub mod draws;
 pub mod lowpass;
 pub mod noise;
 pub mod sim;

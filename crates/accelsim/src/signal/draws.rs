@@ -4,10 +4,13 @@
 //! depend on nothing but the seed, the part number and the axis: the white noise's standard
 //! normal draws ε (one per sample, or a low-pass filter's `d` per sample) and the slow noise
 //! (bias instability, Gauss–Markov bias, random walk: [`SlowAxis`]). They do not depend on
-//! the signal, so they can be drawn ahead of it. [`Randoms::Ahead`] does that on a second
-//! thread, in chunks of [`AHEAD_CHUNK`] samples passed through a queue, while the calling
-//! thread evaluates the model, the filters and the output stage. Each stream is consumed in
-//! the same order either way, so the samples are the same bits at any thread count.
+//! the signal, so they can be drawn ahead of it; so can the true specific force, the
+//! temperature and the sensor equation, which depend only on them and the sample's time.
+//! [`crate::signal::sim::Simulator::draw_ahead`] starts a thread that computes the first
+//! (with [`crate::signal::sim::AheadWork::Noise`]) or both (`Model`) in chunks of 32 768
+//! samples passed through a queue of three, while the calling thread runs the filters,
+//! saturation and output. Each stream is consumed in the same order either way, so the
+//! samples are the same bits at any thread count.
 
 use std::sync::mpsc::{channel, sync_channel, Receiver, Sender};
 use std::sync::Mutex;

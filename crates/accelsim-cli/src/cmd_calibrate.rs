@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use accelsim::analysis::calibrate::{
-    CalibError, StillOptions, DEFAULT_MAX_TILT_DEG, DEFAULT_THRESHOLD_FACTOR,
+    CalibError, Columns, Samples, StillOptions, DEFAULT_MAX_TILT_DEG, DEFAULT_THRESHOLD_FACTOR,
 };
 use accelsim::analysis::calibrate_report::{
     calibrate_recording, CalibrationReport, Method, Request, Source,
@@ -142,9 +142,13 @@ pub fn run(a: Args) -> Result<()> {
         })
         .context("(choose the x,y,z columns with --column X,Y,Z)");
     }
-    let samples: Vec<[f64; 3]> = (0..rec.len())
-        .map(|k| std::array::from_fn(|i| rec.channels[i].samples_mps2[k]))
-        .collect();
+    // The three columns as read: no copy of the record into rows.
+    let samples = Columns::new(
+        &rec.channels[0].samples_mps2,
+        &rec.channels[1].samples_mps2,
+        &rec.channels[2].samples_mps2,
+    )
+    .expect("a recording's channels have one length");
     let request = Request {
         samples: &samples,
         source: Source {
@@ -242,12 +246,15 @@ fn still_options(a: &Args) -> Result<StillOptions> {
     })
 }
 
+/// Rows corrected per block for --apply.
+const APPLY_BLOCK: usize = 1 << 16;
+
 /// Stages every output (parameters, corrected recording, plot), then prints the report
 /// and commits the files: all or none.
 fn write_outputs(
     a: &Args,
     report: &CalibrationReport,
-    samples: &[[f64; 3]],
+    samples: &Columns<'_>,
     rate_hz: f64,
     out: &str,
 ) -> Result<()> {
@@ -261,16 +268,26 @@ fn write_outputs(
     }
     if let Some(path) = &a.apply {
         let f = crate::outputs::Outputs::open(path)?;
-        let corrected = report.calibration.apply_record(samples);
+        // Corrected and written a block of rows at a time (not a corrected copy of the
+        // whole record): the same rows, so the same bytes.
         let written = SampleWriter::new(
             f,
             Format::Csv,
             AxisSet([true; 3]),
             AccelUnit::G,
             rate_hz,
-            corrected.len() as u64,
+            samples.len() as u64,
         )
-        .and_then(|mut w| w.write(&corrected).map(|_| w))
+        .and_then(|mut w| {
+            let mut block = Vec::with_capacity(APPLY_BLOCK);
+            for start in (0..samples.len()).step_by(APPLY_BLOCK) {
+                let end = (start + APPLY_BLOCK).min(samples.len());
+                block.clear();
+                block.extend(samples.rows(start, end));
+                w.write(&report.calibration.apply_record(&block))?;
+            }
+            Ok(w)
+        })
         .and_then(|w| w.finish())
         .map_err(|e| crate::outputs::write_failed(path, e))?;
         outs.add(written, format!("wrote {}", path.display()));

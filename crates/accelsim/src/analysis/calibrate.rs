@@ -265,6 +265,66 @@ pub enum CalibError {
 // ---------------------------------------------------------------------------------------
 // still windows
 
+/// A 3-axis record in m/s², read sample by sample in time order: rows (`[[f64; 3]]`, one
+/// `[x, y, z]` per sample, as simulated) or three columns ([`Columns`], as a recording is
+/// read). Every statistic of the calibration visits the samples in the same order with
+/// the same operations whatever the layout, so both give the same bits.
+pub trait Samples {
+    /// Samples in the record.
+    fn len(&self) -> usize;
+    /// No samples.
+    fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+    /// Samples `start..end` in time order, each as `[x, y, z]` (m/s²).
+    fn rows(&self, start: usize, end: usize) -> impl Iterator<Item = [f64; 3]> + '_;
+}
+
+impl Samples for [[f64; 3]] {
+    fn len(&self) -> usize {
+        <[[f64; 3]]>::len(self)
+    }
+    fn rows(&self, start: usize, end: usize) -> impl Iterator<Item = [f64; 3]> + '_ {
+        self[start..end].iter().copied()
+    }
+}
+
+/// So that `&vec` of rows is a record, as `&vec[..]` is.
+impl Samples for Vec<[f64; 3]> {
+    fn len(&self) -> usize {
+        self.as_slice().len()
+    }
+    fn rows(&self, start: usize, end: usize) -> impl Iterator<Item = [f64; 3]> + '_ {
+        self[start..end].iter().copied()
+    }
+}
+
+/// A 3-axis record as three columns of equal length, m/s² (the layout
+/// [`crate::io::recording`] reads a file into): no copy into rows is needed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Columns<'a>([&'a [f64]; 3]);
+
+impl<'a> Columns<'a> {
+    /// The x, y and z columns; `None` unless they have the same length.
+    pub fn new(x: &'a [f64], y: &'a [f64], z: &'a [f64]) -> Option<Columns<'a>> {
+        (x.len() == y.len() && y.len() == z.len()).then_some(Columns([x, y, z]))
+    }
+}
+
+impl Samples for Columns<'_> {
+    fn len(&self) -> usize {
+        self.0[0].len()
+    }
+    fn rows(&self, start: usize, end: usize) -> impl Iterator<Item = [f64; 3]> + '_ {
+        let [x, y, z] = self.0;
+        x[start..end]
+            .iter()
+            .zip(&y[start..end])
+            .zip(&z[start..end])
+            .map(|((x, y), z)| [*x, *y, *z])
+    }
+}
+
 /// Settings of [`detect_still`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StillOptions {
@@ -311,21 +371,33 @@ impl StillWindow {
     pub fn mean(&self) -> Vector3<f64> {
         Vector3::from(self.mean_mps2)
     }
-    /// Statistics of `samples[start..end]`.
-    pub fn from_samples(samples: &[[f64; 3]], start: usize, end: usize) -> StillWindow {
-        let s = &samples[start..end];
-        let n = s.len() as f64;
-        let mut mean = [0.0; 3];
-        let mut sigma = [0.0; 3];
-        for i in 0..3 {
-            mean[i] = s.iter().map(|a| a[i]).sum::<f64>() / n;
-            let ss: f64 = s.iter().map(|a| (a[i] - mean[i]).powi(2)).sum();
-            sigma[i] = if s.len() > 1 {
+    /// Statistics of `samples[start..end]`: per axis the mean, then the sample standard
+    /// deviation about it (two passes over the window, the three axes together in each;
+    /// every axis's sum in time order, as `Iterator::sum` adds).
+    pub fn from_samples<S: Samples + ?Sized>(samples: &S, start: usize, end: usize) -> StillWindow {
+        let n = (end - start) as f64;
+        // The neutral element `Iterator::sum` starts from (−0.0), so the sums are its bits.
+        let zero: f64 = std::iter::empty::<f64>().sum();
+        let mut total = [zero; 3];
+        for a in samples.rows(start, end) {
+            for i in 0..3 {
+                total[i] += a[i];
+            }
+        }
+        let mean = total.map(|t| t / n);
+        let mut ss = [zero; 3];
+        for a in samples.rows(start, end) {
+            for i in 0..3 {
+                ss[i] += (a[i] - mean[i]).powi(2);
+            }
+        }
+        let sigma = ss.map(|ss| {
+            if end - start > 1 {
                 (ss / (n - 1.0)).sqrt()
             } else {
                 0.0
-            };
-        }
+            }
+        });
         StillWindow {
             start,
             end,
@@ -360,24 +432,38 @@ impl Detection {
 }
 
 /// Checks every sample is finite.
-pub fn check_finite(samples: &[[f64; 3]]) -> Result<(), CalibError> {
-    for (index, a) in samples.iter().enumerate() {
-        for (i, &value) in a.iter().enumerate() {
-            if !value.is_finite() {
-                return Err(CalibError::NotFinite {
-                    index,
-                    axis: ['x', 'y', 'z'][i],
-                    value,
-                });
-            }
+pub fn check_finite<S: Samples + ?Sized>(samples: &S) -> Result<(), CalibError> {
+    for (index, a) in samples.rows(0, samples.len()).enumerate() {
+        finite_row(index, &a)?;
+    }
+    Ok(())
+}
+
+fn finite_row(index: usize, a: &[f64; 3]) -> Result<(), CalibError> {
+    for (i, &value) in a.iter().enumerate() {
+        if !value.is_finite() {
+            return Err(CalibError::NotFinite {
+                index,
+                axis: ['x', 'y', 'z'][i],
+                value,
+            });
         }
     }
     Ok(())
 }
 
+/// Positions per block of the first pass's summary of v_k (see [`detect_still`]).
+const BLOCK: usize = 4096;
+
 /// Finds the still windows of a 3-axis record (rule in the module docs).
-pub fn detect_still(
-    samples: &[[f64; 3]],
+///
+/// The moving variance is streamed twice over the record, holding only the last L + 1
+/// prefix sums: the first pass finds v_min (and each block of [`BLOCK`] positions' least
+/// and largest v_k), the second marks the still positions, computing v_k again (the same
+/// operations on the same sums: the same bits) only in blocks that straddle the
+/// threshold. Memory: O(L + n/4096), not the n-long prefix sums and v_k.
+pub fn detect_still<S: Samples + ?Sized>(
+    samples: &S,
     rate_hz: f64,
     opts: &StillOptions,
 ) -> Result<Detection, CalibError> {
@@ -405,51 +491,21 @@ pub fn detect_still(
             record: n,
         });
     }
-    check_finite(samples)?;
-    // Prefix sums of (a − c) and (a − c)², c the first sample (precision).
-    let c = samples[0];
-    let mut s1 = vec![[0.0f64; 3]; n + 1];
-    let mut s2 = vec![[0.0f64; 3]; n + 1];
-    for (k, a) in samples.iter().enumerate() {
-        for i in 0..3 {
-            let d = a[i] - c[i];
-            s1[k + 1][i] = s1[k][i] + d;
-            s2[k + 1][i] = s2[k][i] + d * d;
-        }
-    }
     let lf = l as f64;
-    let var: Vec<f64> = (0..=n - l)
-        .map(|k| {
-            (0..3)
-                .map(|i| {
-                    let a = s1[k + l][i] - s1[k][i];
-                    let b = s2[k + l][i] - s2[k][i];
-                    ((b - a * a / lf) / (lf - 1.0)).max(0.0)
-                })
-                .sum()
-        })
-        .collect();
-    let quietest = var.iter().copied().fold(f64::INFINITY, f64::min);
-    let threshold = opts.threshold_factor * quietest.max(VARIANCE_FLOOR);
-    // Runs of still positions → sample spans, merged when they overlap.
-    let mut spans: Vec<(usize, usize)> = Vec::new();
-    let mut k = 0;
-    while k < var.len() {
-        if var[k] <= threshold {
-            let a = k;
-            while k + 1 < var.len() && var[k + 1] <= threshold {
-                k += 1;
-            }
-            let (s, e) = (a, k + l);
-            // Merge only overlapping spans: touching ones (a step between two poses, with
-            // the last still window ending and the next starting at the step) stay apart.
-            match spans.last_mut() {
-                Some(last) if s < last.1 => last.1 = e,
-                _ => spans.push((s, e)),
-            }
+    // Pass 1: every sample finite, v_min, and each block's range of v_k.
+    let mut quietest = f64::INFINITY;
+    let mut blocks: Vec<(f64, f64)> = Vec::with_capacity((n - l) / BLOCK + 1);
+    window_sums(samples, l, true, |p, a, b| {
+        let v = window_variance(&a, &b, lf);
+        quietest = f64::min(quietest, v);
+        if p % BLOCK == 0 {
+            blocks.push((v, v));
+        } else if let Some(last) = blocks.last_mut() {
+            *last = (last.0.min(v), last.1.max(v));
         }
-        k += 1;
-    }
+    })?;
+    let threshold = opts.threshold_factor * quietest.max(VARIANCE_FLOOR);
+    let spans = still_spans(samples, l, threshold, &blocks)?;
     let trim_s = opts.trim_s.unwrap_or(0.25 * opts.window_s);
     if !(trim_s.is_finite() && trim_s >= 0.0) {
         return Err(CalibError::MinLength(trim_s));
@@ -469,6 +525,99 @@ pub fn detect_still(
         quietest_variance: quietest,
         threshold_variance: threshold,
     })
+}
+
+/// v_k from the window sums a_i = Σ (a − c)_i and b_i = Σ (a − c)²_i over L samples,
+/// (m/s²)² (module docs).
+fn window_variance(a: &[f64; 3], b: &[f64; 3], lf: f64) -> f64 {
+    (0..3)
+        .map(|i| ((b[i] - a[i] * a[i] / lf) / (lf - 1.0)).max(0.0))
+        .sum()
+}
+
+/// Streams the window sums of every position p = 0 … n − L in order: with S1, S2 the
+/// prefix sums of (a − c) and (a − c)² (c the first sample, for precision),
+/// `visit(p, S1[p+L] − S1[p], S2[p+L] − S2[p])`. Only the last L + 1 prefix sums are kept
+/// (a ring). `check`: refuse a non-finite sample (the first in time, then axis, order).
+fn window_sums<S: Samples + ?Sized>(
+    samples: &S,
+    l: usize,
+    check: bool,
+    mut visit: impl FnMut(usize, [f64; 3], [f64; 3]),
+) -> Result<(), CalibError> {
+    let n = samples.len();
+    let Some(c) = samples.rows(0, n).next() else {
+        return Ok(());
+    };
+    let mut ring = vec![([0.0f64; 3], [0.0f64; 3]); l + 1];
+    let (mut s1, mut s2) = ([0.0f64; 3], [0.0f64; 3]);
+    // Ring slot of prefix j: j mod (L + 1).
+    let mut w = 0;
+    for (k, a) in samples.rows(0, n).enumerate() {
+        if check {
+            finite_row(k, &a)?;
+        }
+        for i in 0..3 {
+            let d = a[i] - c[i];
+            s1[i] += d;
+            s2[i] += d * d;
+        }
+        w = if w == l { 0 } else { w + 1 };
+        if k + 1 >= l {
+            // Prefix k + 1 − L sits in the slot after prefix k + 1's.
+            let (o1, o2) = ring[if w == l { 0 } else { w + 1 }];
+            visit(
+                k + 1 - l,
+                std::array::from_fn(|i| s1[i] - o1[i]),
+                std::array::from_fn(|i| s2[i] - o2[i]),
+            );
+        }
+        ring[w] = (s1, s2);
+    }
+    Ok(())
+}
+
+/// Pass 2 of [`detect_still`]: the maximal runs of still positions (v_k ≤ `threshold`) as
+/// sample spans, merged when they overlap. A block whose least v_k is above the threshold
+/// has no still position, one whose largest is at most it is still throughout: v_k is
+/// computed only in the other blocks.
+fn still_spans<S: Samples + ?Sized>(
+    samples: &S,
+    l: usize,
+    threshold: f64,
+    blocks: &[(f64, f64)],
+) -> Result<Vec<(usize, usize)>, CalibError> {
+    let lf = l as f64;
+    let mut spans: Vec<(usize, usize)> = Vec::new();
+    let push = |spans: &mut Vec<(usize, usize)>, (s, e): (usize, usize)| {
+        // Merge only overlapping spans: touching ones (a step between two poses, with the
+        // last still window ending and the next starting at the step) stay apart.
+        match spans.last_mut() {
+            Some(last) if s < last.1 => last.1 = e,
+            _ => spans.push((s, e)),
+        }
+    };
+    // The current run of still positions: first and last.
+    let mut run: Option<(usize, usize)> = None;
+    window_sums(samples, l, false, |p, a, b| {
+        let (lo, hi) = blocks[p / BLOCK];
+        let still = if hi <= threshold {
+            true
+        } else if lo > threshold {
+            false
+        } else {
+            window_variance(&a, &b, lf) <= threshold
+        };
+        if still {
+            run = Some((run.map_or(p, |r| r.0), p));
+        } else if let Some((first, last)) = run.take() {
+            push(&mut spans, (first, last + l));
+        }
+    })?;
+    if let Some((first, last)) = run {
+        push(&mut spans, (first, last + l));
+    }
+    Ok(spans)
 }
 
 // ---------------------------------------------------------------------------------------
@@ -1514,6 +1663,178 @@ impl ParamsFile {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The detection as first written (kept here as the reference): the record's full
+    /// prefix-sum arrays and every v_k in memory, window statistics one axis at a time.
+    fn detect_still_full(samples: &[[f64; 3]], rate_hz: f64, opts: &StillOptions) -> Detection {
+        let n = samples.len();
+        let l = (opts.window_s * rate_hz).round() as usize;
+        let c = samples[0];
+        let mut s1 = vec![[0.0f64; 3]; n + 1];
+        let mut s2 = vec![[0.0f64; 3]; n + 1];
+        for (k, a) in samples.iter().enumerate() {
+            for i in 0..3 {
+                let d = a[i] - c[i];
+                s1[k + 1][i] = s1[k][i] + d;
+                s2[k + 1][i] = s2[k][i] + d * d;
+            }
+        }
+        let lf = l as f64;
+        let var: Vec<f64> = (0..=n - l)
+            .map(|k| {
+                (0..3)
+                    .map(|i| {
+                        let a = s1[k + l][i] - s1[k][i];
+                        let b = s2[k + l][i] - s2[k][i];
+                        ((b - a * a / lf) / (lf - 1.0)).max(0.0)
+                    })
+                    .sum()
+            })
+            .collect();
+        let quietest = var.iter().copied().fold(f64::INFINITY, f64::min);
+        let threshold = opts.threshold_factor * quietest.max(VARIANCE_FLOOR);
+        let mut spans: Vec<(usize, usize)> = Vec::new();
+        let mut k = 0;
+        while k < var.len() {
+            if var[k] <= threshold {
+                let a = k;
+                while k + 1 < var.len() && var[k + 1] <= threshold {
+                    k += 1;
+                }
+                let (s, e) = (a, k + l);
+                match spans.last_mut() {
+                    Some(last) if s < last.1 => last.1 = e,
+                    _ => spans.push((s, e)),
+                }
+            }
+            k += 1;
+        }
+        let trim = (opts.trim_s.unwrap_or(0.25 * opts.window_s) * rate_hz).round() as usize;
+        let min_len = ((opts.min_length_s * rate_hz).round() as usize).max(MIN_WINDOW_SAMPLES);
+        let window = |start: usize, end: usize| {
+            let s = &samples[start..end];
+            let n = s.len() as f64;
+            let mut mean = [0.0; 3];
+            let mut sigma = [0.0; 3];
+            for i in 0..3 {
+                mean[i] = s.iter().map(|a| a[i]).sum::<f64>() / n;
+                let ss: f64 = s.iter().map(|a| (a[i] - mean[i]).powi(2)).sum();
+                sigma[i] = if s.len() > 1 {
+                    (ss / (n - 1.0)).sqrt()
+                } else {
+                    0.0
+                };
+            }
+            StillWindow {
+                start,
+                end,
+                mean_mps2: mean,
+                sigma_mps2: sigma,
+            }
+        };
+        let windows = spans
+            .into_iter()
+            .filter_map(|(s, e)| {
+                let (s, e) = (s + trim, e.saturating_sub(trim));
+                (e > s && e - s >= min_len).then(|| window(s, e))
+            })
+            .collect();
+        Detection {
+            windows,
+            window_samples: l,
+            quietest_variance: quietest,
+            threshold_variance: threshold,
+        }
+    }
+
+    /// Poses of `hold` samples joined by `ramp`-sample linear moves, σ = `sigma` pseudo-noise
+    /// scaled by `grow(k)` at sample k of a hold (a hand that starts to shake).
+    fn tumble_record(
+        hold: usize,
+        ramp: usize,
+        sigma: f64,
+        grow: impl Fn(usize) -> f64,
+    ) -> Vec<[f64; 3]> {
+        let mut x = 0.123_456_7f64;
+        let mut noise = || {
+            x = (x * 9301.0 + 0.491_3).fract();
+            (x - 0.5) * 2.0 * 3f64.sqrt() * sigma
+        };
+        let poses = [
+            [0.0, 0.0, 9.8],
+            [9.8, 0.0, 0.0],
+            [0.0, -9.8, 0.0],
+            [5.658, 5.658, 5.658],
+            [-6.93, 0.0, -6.93],
+        ];
+        let mut s = Vec::new();
+        for (p, pose) in poses.iter().enumerate() {
+            for k in 0..hold {
+                let g = grow(k);
+                s.push([
+                    pose[0] + g * noise(),
+                    pose[1] + g * noise(),
+                    pose[2] + g * noise(),
+                ]);
+            }
+            if let Some(next) = poses.get(p + 1) {
+                for k in 0..ramp {
+                    let t = k as f64 / ramp as f64;
+                    s.push(std::array::from_fn(|i| pose[i] * (1.0 - t) + next[i] * t));
+                }
+            }
+        }
+        s
+    }
+
+    /// Noise scale at sample k of a hold.
+    type Grow = fn(usize) -> f64;
+
+    #[test]
+    fn streamed_detection_is_bit_identical_to_the_full_arrays() {
+        // Holds shorter and longer than a block of v_k (4096), moves of a few samples to
+        // several blocks, a hold whose noise grows past the threshold inside a block, and
+        // a noise-free record (the variance floor).
+        let cases: [(usize, usize, f64, Grow); 5] = [
+            (200, 50, 0.01, |_| 1.0),
+            (5000, 300, 0.01, |_| 1.0),
+            (9000, 9000, 0.02, |k| 1.0 + (k as f64 / 3000.0).powi(2)),
+            (4096, 4096, 0.01, |k| if k % 1500 < 40 { 3.0 } else { 1.0 }),
+            (3000, 100, 0.0, |_| 1.0),
+        ];
+        for (hold, ramp, sigma, grow) in cases {
+            let s = tumble_record(hold, ramp, sigma, grow);
+            for opts in [
+                StillOptions::default(),
+                StillOptions {
+                    window_s: 0.37,
+                    threshold_factor: 1.5,
+                    min_length_s: 2.0,
+                    trim_s: Some(0.0),
+                },
+            ] {
+                let full = detect_still_full(&s, 100.0, &opts);
+                let rows = detect_still(&s, 100.0, &opts).unwrap();
+                let (x, y, z): (Vec<f64>, Vec<f64>, Vec<f64>) =
+                    s.iter().map(|a| (a[0], a[1], a[2])).fold(
+                        (vec![], vec![], vec![]),
+                        |(mut x, mut y, mut z), (a, b, c)| {
+                            x.push(a);
+                            y.push(b);
+                            z.push(c);
+                            (x, y, z)
+                        },
+                    );
+                let cols = detect_still(&Columns::new(&x, &y, &z).unwrap(), 100.0, &opts).unwrap();
+                assert!(!full.windows.is_empty(), "{hold} {ramp}");
+                // Debug prints every f64 in shortest round-trip form: equal text, equal bits.
+                let text = format!("{full:?}");
+                assert_eq!(format!("{rows:?}"), text, "rows, {hold} {ramp} {opts:?}");
+                assert_eq!(format!("{cols:?}"), text, "columns, {hold} {ramp} {opts:?}");
+            }
+        }
+        assert!(Columns::new(&[1.0], &[1.0, 2.0], &[1.0]).is_none());
+    }
 
     fn c_example() -> Coefficients {
         Coefficients {

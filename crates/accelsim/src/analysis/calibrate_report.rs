@@ -13,7 +13,7 @@ use serde::Serialize;
 
 use crate::analysis::calibrate::{
     detect_still, leave_one_out, multi_position, norm_errors, six_position, spread, CalibError,
-    Calibration, Matrix9, ParamsFile, Spread, StillOptions, StillWindow, EQUIVALENT_NAMES,
+    Calibration, Matrix9, ParamsFile, Samples, Spread, StillOptions, StillWindow, EQUIVALENT_NAMES,
     PARAMETERS, PARAMETER_NAMES,
 };
 use crate::report::Table;
@@ -57,11 +57,12 @@ pub struct Source {
     pub unit_note: String,
 }
 
-/// What to calibrate and how.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Request<'a> {
+/// What to calibrate and how. `S`: the samples' layout, rows `[[f64; 3]]` (the default)
+/// or three columns ([`crate::analysis::calibrate::Columns`]); the report is the same.
+#[derive(Debug, PartialEq)]
+pub struct Request<'a, S: Samples + ?Sized = [[f64; 3]]> {
     /// Samples x, y, z, m/s².
-    pub samples: &'a [[f64; 3]],
+    pub samples: &'a S,
     /// Their origin.
     pub source: Source,
     /// Local gravity, m/s².
@@ -74,6 +75,17 @@ pub struct Request<'a> {
     pub method: Method,
     /// Six-position: largest tilt of a pose from its axis, degrees.
     pub max_tilt_deg: f64,
+}
+
+impl<S: Samples + ?Sized> Clone for Request<'_, S> {
+    fn clone(&self) -> Self {
+        Request {
+            samples: self.samples,
+            source: self.source.clone(),
+            gravity_source: self.gravity_source.clone(),
+            ..*self
+        }
+    }
 }
 
 /// The still detection, in display units.
@@ -219,7 +231,9 @@ fn step<T>(step: &'static str, r: Result<T, CalibError>) -> Result<T, StepError>
 }
 
 /// Runs still detection, the chosen calibration and the before/after/leave-one-out checks.
-pub fn calibrate_recording(req: &Request<'_>) -> Result<CalibrationReport, StepError> {
+pub fn calibrate_recording<S: Samples + ?Sized>(
+    req: &Request<'_, S>,
+) -> Result<CalibrationReport, StepError> {
     let rate = req.source.rate_hz;
     let det = step(
         "still detection",

@@ -439,6 +439,7 @@ pub fn check_finite<S: Samples + ?Sized>(samples: &S) -> Result<(), CalibError> 
     Ok(())
 }
 
+#[inline]
 fn finite_row(index: usize, a: &[f64; 3]) -> Result<(), CalibError> {
     for (i, &value) in a.iter().enumerate() {
         if !value.is_finite() {
@@ -495,14 +496,14 @@ pub fn detect_still<S: Samples + ?Sized>(
     // Pass 1: every sample finite, v_min, and each block's range of v_k.
     let mut quietest = f64::INFINITY;
     let mut blocks: Vec<(f64, f64)> = Vec::with_capacity((n - l) / BLOCK + 1);
-    window_sums(samples, l, true, |p, a, b| {
-        let v = window_variance(&a, &b, lf);
-        quietest = f64::min(quietest, v);
-        if p % BLOCK == 0 {
-            blocks.push((v, v));
-        } else if let Some(last) = blocks.last_mut() {
-            *last = (last.0.min(v), last.1.max(v));
-        }
+    let mut var = vec![0.0; BLOCK];
+    window_sums(samples, l, true, |sums| {
+        let var = &mut var[..sums.len];
+        sums.variances(lf, var);
+        quietest = var.iter().copied().fold(quietest, f64::min);
+        blocks.push(var.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &v| {
+            (lo.min(v), hi.max(v))
+        }));
     })?;
     let threshold = opts.threshold_factor * quietest.max(VARIANCE_FLOOR);
     let spans = still_spans(samples, l, threshold, &blocks)?;
@@ -527,23 +528,43 @@ pub fn detect_still<S: Samples + ?Sized>(
     })
 }
 
-/// v_k from the window sums a_i = Σ (a − c)_i and b_i = Σ (a − c)²_i over L samples,
-/// (m/s²)² (module docs).
-fn window_variance(a: &[f64; 3], b: &[f64; 3], lf: f64) -> f64 {
-    (0..3)
-        .map(|i| ((b[i] - a[i] * a[i] / lf) / (lf - 1.0)).max(0.0))
-        .sum()
+/// The window sums of up to [`BLOCK`] consecutive positions `first …`, axis by axis (so
+/// that v_k of a block is computed in one loop the compiler vectorises).
+struct SumsBlock {
+    first: usize,
+    len: usize,
+    /// a_i = Σ (a − c)_i over the window of each position.
+    a: [Vec<f64>; 3],
+    /// b_i = Σ (a − c)²_i.
+    b: [Vec<f64>; 3],
 }
 
-/// Streams the window sums of every position p = 0 … n − L in order: with S1, S2 the
+impl SumsBlock {
+    /// v_k of each position of the block into `out` (`len` values), (m/s²)²:
+    /// Σ_i max(0, (b_i − a_i²/L)/(L − 1)), the axes added in order x, y, z to the
+    /// neutral element of `Iterator::sum`, as the module docs' formula was first computed.
+    fn variances(&self, lf: f64, out: &mut [f64]) {
+        let zero: f64 = std::iter::empty::<f64>().sum();
+        let [ax, ay, az] = &self.a;
+        let [bx, by, bz] = &self.b;
+        let n = out.len();
+        let t = |a: f64, b: f64| ((b - a * a / lf) / (lf - 1.0)).max(0.0);
+        for (j, v) in out.iter_mut().enumerate().take(n) {
+            *v = zero + t(ax[j], bx[j]) + t(ay[j], by[j]) + t(az[j], bz[j]);
+        }
+    }
+}
+
+/// Streams the window sums of every position p = 0 … n − L in order, a [`SumsBlock`] of
+/// [`BLOCK`] positions at a time (blocks start at multiples of [`BLOCK`]): with S1, S2 the
 /// prefix sums of (a − c) and (a − c)² (c the first sample, for precision),
-/// `visit(p, S1[p+L] − S1[p], S2[p+L] − S2[p])`. Only the last L + 1 prefix sums are kept
+/// a = S1[p+L] − S1[p], b = S2[p+L] − S2[p]. Only the last L + 1 prefix sums are kept
 /// (a ring). `check`: refuse a non-finite sample (the first in time, then axis, order).
 fn window_sums<S: Samples + ?Sized>(
     samples: &S,
     l: usize,
     check: bool,
-    mut visit: impl FnMut(usize, [f64; 3], [f64; 3]),
+    mut visit: impl FnMut(&SumsBlock),
 ) -> Result<(), CalibError> {
     let n = samples.len();
     let Some(c) = samples.rows(0, n).next() else {
@@ -551,6 +572,12 @@ fn window_sums<S: Samples + ?Sized>(
     };
     let mut ring = vec![([0.0f64; 3], [0.0f64; 3]); l + 1];
     let (mut s1, mut s2) = ([0.0f64; 3], [0.0f64; 3]);
+    let mut sums = SumsBlock {
+        first: 0,
+        len: 0,
+        a: std::array::from_fn(|_| vec![0.0; BLOCK]),
+        b: std::array::from_fn(|_| vec![0.0; BLOCK]),
+    };
     // Ring slot of prefix j: j mod (L + 1).
     let mut w = 0;
     for (k, a) in samples.rows(0, n).enumerate() {
@@ -566,13 +593,22 @@ fn window_sums<S: Samples + ?Sized>(
         if k + 1 >= l {
             // Prefix k + 1 − L sits in the slot after prefix k + 1's.
             let (o1, o2) = ring[if w == l { 0 } else { w + 1 }];
-            visit(
-                k + 1 - l,
-                std::array::from_fn(|i| s1[i] - o1[i]),
-                std::array::from_fn(|i| s2[i] - o2[i]),
-            );
+            let j = sums.len;
+            for i in 0..3 {
+                sums.a[i][j] = s1[i] - o1[i];
+                sums.b[i][j] = s2[i] - o2[i];
+            }
+            sums.len += 1;
+            if sums.len == BLOCK {
+                visit(&sums);
+                sums.first += BLOCK;
+                sums.len = 0;
+            }
         }
         ring[w] = (s1, s2);
+    }
+    if sums.len > 0 {
+        visit(&sums);
     }
     Ok(())
 }
@@ -580,7 +616,7 @@ fn window_sums<S: Samples + ?Sized>(
 /// Pass 2 of [`detect_still`]: the maximal runs of still positions (v_k ≤ `threshold`) as
 /// sample spans, merged when they overlap. A block whose least v_k is above the threshold
 /// has no still position, one whose largest is at most it is still throughout: v_k is
-/// computed only in the other blocks.
+/// computed again only in the other blocks.
 fn still_spans<S: Samples + ?Sized>(
     samples: &S,
     l: usize,
@@ -589,34 +625,40 @@ fn still_spans<S: Samples + ?Sized>(
 ) -> Result<Vec<(usize, usize)>, CalibError> {
     let lf = l as f64;
     let mut spans: Vec<(usize, usize)> = Vec::new();
-    let push = |spans: &mut Vec<(usize, usize)>, (s, e): (usize, usize)| {
-        // Merge only overlapping spans: touching ones (a step between two poses, with the
-        // last still window ending and the next starting at the step) stay apart.
-        match spans.last_mut() {
-            Some(last) if s < last.1 => last.1 = e,
-            _ => spans.push((s, e)),
-        }
-    };
     // The current run of still positions: first and last.
     let mut run: Option<(usize, usize)> = None;
-    window_sums(samples, l, false, |p, a, b| {
-        let (lo, hi) = blocks[p / BLOCK];
-        let still = if hi <= threshold {
-            true
+    let mut close = |run: &mut Option<(usize, usize)>| {
+        if let Some((first, last)) = run.take() {
+            let (s, e) = (first, last + l);
+            // Merge only overlapping spans: touching ones (a step between two poses, with
+            // the last still window ending and the next starting at the step) stay apart.
+            match spans.last_mut() {
+                Some(prev) if s < prev.1 => prev.1 = e,
+                _ => spans.push((s, e)),
+            }
+        }
+    };
+    let mut var = vec![0.0; BLOCK];
+    window_sums(samples, l, false, |sums| {
+        let (first, len) = (sums.first, sums.len);
+        let (lo, hi) = blocks[first / BLOCK];
+        if hi <= threshold {
+            run = Some((run.map_or(first, |r| r.0), first + len - 1));
         } else if lo > threshold {
-            false
+            close(&mut run);
         } else {
-            window_variance(&a, &b, lf) <= threshold
-        };
-        if still {
-            run = Some((run.map_or(p, |r| r.0), p));
-        } else if let Some((first, last)) = run.take() {
-            push(&mut spans, (first, last + l));
+            let var = &mut var[..len];
+            sums.variances(lf, var);
+            for (j, &v) in var.iter().enumerate() {
+                if v <= threshold {
+                    run = Some((run.map_or(first + j, |r| r.0), first + j));
+                } else {
+                    close(&mut run);
+                }
+            }
         }
     })?;
-    if let Some((first, last)) = run {
-        push(&mut spans, (first, last + l));
-    }
+    close(&mut run);
     Ok(spans)
 }
 

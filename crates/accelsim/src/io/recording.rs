@@ -444,21 +444,35 @@ impl TimeSummary {
 enum Lines {
     /// NPY: sample k is row k.
     Rows(usize),
-    /// CSV: the line of each sample.
-    Listed(Vec<u64>),
+    /// CSV: the line of each sample, as runs of consecutive lines (a new run after a
+    /// comment or blank line): (first sample of the run, its line); and the sample count.
+    Runs(Vec<(usize, u64)>, usize),
 }
 
 impl Lines {
     fn len(&self) -> usize {
         match self {
             Lines::Rows(n) => *n,
-            Lines::Listed(v) => v.len(),
+            Lines::Runs(_, n) => *n,
         }
     }
     fn get(&self, k: usize) -> u64 {
         match self {
             Lines::Rows(_) => k as u64,
-            Lines::Listed(v) => v[k],
+            Lines::Runs(runs, _) => {
+                let (first, line) = runs[runs.partition_point(|r| r.0 <= k) - 1];
+                line + (k - first) as u64
+            }
+        }
+    }
+    /// CSV: sample `len()` is on `line`.
+    fn push(&mut self, line: u64) {
+        if let Lines::Runs(runs, n) = self {
+            match runs.last() {
+                Some(&(first, l)) if l + (*n - first) as u64 == line => {}
+                _ => runs.push((*n, line)),
+            }
+            *n += 1;
         }
     }
 }
@@ -568,10 +582,10 @@ pub fn read_bytes(
 
 fn csv_builder() -> csv::ReaderBuilder {
     let mut b = csv::ReaderBuilder::new();
-    b.has_headers(false)
-        .flexible(true)
-        .trim(csv::Trim::All)
-        .comment(Some(b'#'));
+    // Fields are trimmed as `csv::Trim::All` would (`str::trim`, which covers its ASCII
+    // trim too), but by [`parse_csv`]: the header lines as whole records, data rows only in
+    // the fields used (`Trim::All` builds a new record for every row).
+    b.has_headers(false).flexible(true).comment(Some(b'#'));
     b
 }
 
@@ -593,7 +607,11 @@ fn parse_csv<R: Read>(
 ) -> Result<Table, RecordingError> {
     let mut records = rdr.records();
     let mut next = || -> Result<Option<csv::StringRecord>, RecordingError> {
-        records.next().transpose().map_err(|e| csv_err(name, e))
+        let mut r = records.next().transpose().map_err(|e| csv_err(name, e))?;
+        if let Some(r) = r.as_mut() {
+            r.trim();
+        }
+        Ok(r)
     };
     let line_of = |r: &csv::StringRecord| r.position().map_or(0, |p| p.line());
     let mut metadata = Vec::new();
@@ -636,9 +654,18 @@ fn parse_csv<R: Read>(
     for &i in &idx {
         values[i] = Some(Vec::new());
     }
-    let mut lines = Vec::new();
-    let mut row = first_data;
-    while let Some(r) = row {
+    drop(records);
+    let mut lines = Lines::Runs(Vec::new(), 0);
+    // One record reused for every data row (not a new one per row).
+    let mut r = csv::StringRecord::new();
+    let mut row = match first_data {
+        Some(first) => {
+            r = first;
+            true
+        }
+        None => false,
+    };
+    while row {
         let line = line_of(&r);
         if r.len() != columns.len() {
             return Err(RecordingError::Ragged {
@@ -650,7 +677,7 @@ fn parse_csv<R: Read>(
             });
         }
         for &i in &idx {
-            let text = &r[i];
+            let text = r[i].trim();
             let v: f64 = text.parse().map_err(|_| RecordingError::NotNumber {
                 path: name.to_string(),
                 at: format!("line {line}"),
@@ -669,14 +696,14 @@ fn parse_csv<R: Read>(
             values[i].as_mut().expect("selected").push(v);
         }
         lines.push(line);
-        row = next()?;
+        row = rdr.read_record(&mut r).map_err(|e| csv_err(name, e))?;
     }
     Ok(Table {
         labels: columns.clone(),
         columns,
         metadata,
         values,
-        lines: Lines::Listed(lines),
+        lines,
         row_word: "line",
         time_summary: None,
     })
@@ -1363,6 +1390,51 @@ mod tests {
             matches!(e, RecordingError::TimeOverflow { ref column, .. } if column == "t_s"),
             "{e}"
         );
+    }
+
+    #[test]
+    fn csv_errors_name_the_line_after_comments_and_blank_lines() {
+        // Data lines 3, 4, then a comment (5) and a blank line (6), data 7, 8, 9: each
+        // error after the gap names its own line.
+        let text = |t8: &str, a9: &str| {
+            format!("Fs,100\nt_s,az_g\n0,1\n0.01,1\n# moved\n\n0.02,1\n{t8},1\n0.04,{a9}\n")
+        };
+        let r = read_text(&text("0.03", "1")).unwrap();
+        assert_eq!(r.len(), 5);
+        let e = read_text(&text("0.03", "2e8")).unwrap_err();
+        assert!(
+            matches!(e, RecordingError::TooLarge { ref at, .. } if at == "line 9"),
+            "{e}"
+        );
+        let e = read_text(&text("0.01", "1")).unwrap_err();
+        assert!(
+            matches!(e, RecordingError::TimeNotIncreasing { ref at, .. } if at == "line 8"),
+            "{e}"
+        );
+        let e = read_text(&text("0.03", "x")).unwrap_err();
+        assert!(
+            matches!(e, RecordingError::NotNumber { ref at, .. } if at == "line 9"),
+            "{e}"
+        );
+        // Fields trimmed of ASCII and Unicode white space (as `str::trim`), in the
+        // preamble, the header and the data; an error quotes the trimmed cell.
+        let r = read_text(" Fs ,\t100\u{2003}\n t_s , az_g \n 0 ,\t1\u{a0}\n0.01, 2 \n").unwrap();
+        assert_eq!((r.rate_hz, r.channels[0].name.as_str()), (100.0, "az_g"));
+        assert_eq!(r.channels[0].samples_mps2, [9.80665, 2.0 * 9.80665]);
+        let e = read_text("t_s,az_g\n0,1\n0.01, x \n").unwrap_err();
+        assert!(
+            matches!(e, RecordingError::NotNumber { ref text, .. } if text == "x"),
+            "{e}"
+        );
+        // Samples on lines 3, 4 | 7, 8, 9 | 11: runs and lines of every sample.
+        let mut lines = Lines::Runs(Vec::new(), 0);
+        for line in [3, 4, 7, 8, 9, 11] {
+            lines.push(line);
+        }
+        assert_eq!(lines.len(), 6);
+        let got: Vec<u64> = (0..6).map(|k| lines.get(k)).collect();
+        assert_eq!(got, [3, 4, 7, 8, 9, 11]);
+        assert!(matches!(&lines, Lines::Runs(runs, 6) if runs.len() == 3));
     }
 
     #[test]

@@ -459,7 +459,7 @@ const BLOCK: usize = 4096;
 /// Finds the still windows of a 3-axis record (rule in the module docs).
 ///
 /// The moving variance is streamed twice over the record, holding only the last L + 1
-/// prefix sums: the first pass finds v_min (and each block of [`BLOCK`] positions' least
+/// prefix sums: the first pass finds v_min (and each block of 4096 positions' least
 /// and largest v_k), the second marks the still positions, computing v_k again (the same
 /// operations on the same sums: the same bits) only in blocks that straddle the
 /// threshold. Memory: O(L + n/4096), not the n-long prefix sums and v_k.

@@ -313,3 +313,41 @@ fn too_few_poses_name_the_unobservable_parameters() {
         .to_string();
     assert!(e.contains("six-position"), "{e}");
 }
+
+/// The real record calibrated from rows (a `Vec<[f64; 3]>`, as the Python package passes it)
+/// and from the recording's own columns (as `accelsim calibrate` passes it): the same report,
+/// to the last bit of every number (Debug prints each f64 in shortest round-trip form).
+#[test]
+fn rows_and_columns_give_the_same_report() {
+    use accelsim::analysis::calibrate::{Columns, Samples};
+    use accelsim::analysis::calibrate_report::{calibrate_recording, Method, Request, Source};
+    fn report<S: Samples + ?Sized>(samples: &S, rate_hz: f64, method: Method) -> String {
+        let request = Request {
+            samples,
+            source: Source {
+                path: "mpu6050-tumble-100hz.csv".into(),
+                rate_hz,
+                rate_source: "given".into(),
+                columns: vec!["ax".into(), "ay".into(), "az".into()],
+                unit_note: "counts / 16384 per g".into(),
+            },
+            gravity_mps2: accelsim::spec::units::STANDARD_GRAVITY_MPS2,
+            gravity_source: "given".into(),
+            still: StillOptions::default(),
+            method,
+            max_tilt_deg: 20.0,
+        };
+        format!("{:?}", calibrate_recording(&request))
+    }
+    let (rows, rate) = mpu_tumble();
+    let x: Vec<f64> = rows.iter().map(|a| a[0]).collect();
+    let y: Vec<f64> = rows.iter().map(|a| a[1]).collect();
+    let z: Vec<f64> = rows.iter().map(|a| a[2]).collect();
+    let columns = Columns::new(&x, &y, &z).unwrap();
+    for method in [Method::Multi, Method::Six] {
+        let a = report(&rows, rate, method);
+        assert!(a.starts_with("Ok(") || method == Method::Six, "{a}");
+        assert_eq!(a, report(&columns, rate, method), "{method:?}");
+        assert_eq!(a, report(rows.as_slice(), rate, method), "{method:?}");
+    }
+}

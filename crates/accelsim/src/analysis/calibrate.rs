@@ -497,14 +497,20 @@ pub fn detect_still<S: Samples + ?Sized>(
     let mut quietest = f64::INFINITY;
     let mut blocks: Vec<(f64, f64)> = Vec::with_capacity((n - l) / BLOCK + 1);
     let mut var = vec![0.0; BLOCK];
-    window_sums(samples, l, true, |sums| {
-        let var = &mut var[..sums.len];
-        sums.variances(lf, var);
-        quietest = var.iter().copied().fold(quietest, f64::min);
-        blocks.push(var.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &v| {
-            (lo.min(v), hi.max(v))
-        }));
-    })?;
+    window_sums(
+        samples,
+        l,
+        true,
+        |_| true,
+        |sums| {
+            let var = &mut var[..sums.len];
+            sums.variances(lf, var);
+            quietest = var.iter().copied().fold(quietest, f64::min);
+            blocks.push(var.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &v| {
+                (lo.min(v), hi.max(v))
+            }));
+        },
+    )?;
     let threshold = opts.threshold_factor * quietest.max(VARIANCE_FLOOR);
     let spans = still_spans(samples, l, threshold, &blocks)?;
     let trim_s = opts.trim_s.unwrap_or(0.25 * opts.window_s);
@@ -560,10 +566,13 @@ impl SumsBlock {
 /// prefix sums of (a − c) and (a − c)² (c the first sample, for precision),
 /// a = S1[p+L] − S1[p], b = S2[p+L] − S2[p]. Only the last L + 1 prefix sums are kept
 /// (a ring). `check`: refuse a non-finite sample (the first in time, then axis, order).
+/// `wanted(block)`: whether the sums of that block are used (if not, `visit` sees only
+/// its `first` and `len`).
 fn window_sums<S: Samples + ?Sized>(
     samples: &S,
     l: usize,
     check: bool,
+    wanted: impl Fn(usize) -> bool,
     mut visit: impl FnMut(&SumsBlock),
 ) -> Result<(), CalibError> {
     let n = samples.len();
@@ -580,6 +589,7 @@ fn window_sums<S: Samples + ?Sized>(
     };
     // Ring slot of prefix j: j mod (L + 1).
     let mut w = 0;
+    let mut store = wanted(0);
     for (k, a) in samples.rows(0, n).enumerate() {
         if check {
             finite_row(k, &a)?;
@@ -594,15 +604,18 @@ fn window_sums<S: Samples + ?Sized>(
             // Prefix k + 1 − L sits in the slot after prefix k + 1's.
             let (o1, o2) = ring[if w == l { 0 } else { w + 1 }];
             let j = sums.len;
-            for i in 0..3 {
-                sums.a[i][j] = s1[i] - o1[i];
-                sums.b[i][j] = s2[i] - o2[i];
+            if store {
+                for i in 0..3 {
+                    sums.a[i][j] = s1[i] - o1[i];
+                    sums.b[i][j] = s2[i] - o2[i];
+                }
             }
             sums.len += 1;
             if sums.len == BLOCK {
                 visit(&sums);
                 sums.first += BLOCK;
                 sums.len = 0;
+                store = wanted(sums.first / BLOCK);
             }
         }
         ring[w] = (s1, s2);
@@ -639,7 +652,9 @@ fn still_spans<S: Samples + ?Sized>(
         }
     };
     let mut var = vec![0.0; BLOCK];
-    window_sums(samples, l, false, |sums| {
+    let decided = |(lo, hi): (f64, f64)| hi <= threshold || lo > threshold;
+    let wanted = |block: usize| blocks.get(block).is_some_and(|&b| !decided(b));
+    window_sums(samples, l, false, wanted, |sums| {
         let (first, len) = (sums.first, sums.len);
         let (lo, hi) = blocks[first / BLOCK];
         if hi <= threshold {

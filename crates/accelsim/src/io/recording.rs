@@ -1324,26 +1324,21 @@ fn channels(
         if !notes.contains(&note) {
             notes.push(note);
         }
-        let v = t.values[i].as_ref().expect("parsed");
-        if let Some(k) = v
-            .iter()
-            .position(|x| !(x * scale).is_finite() || (x * scale).abs() > MAX_ABS_ACCEL_MPS2)
-        {
+        let mut samples = if idx[pos + 1..].contains(&i) {
+            t.values[i].clone().expect("parsed")
+        } else {
+            t.values[i].take().expect("parsed")
+        };
+        // Scaled in place and checked in the same pass; the first value out of range stops
+        // it (unscaled, for the message).
+        if let Some(k) = scale_checked(&mut samples, scale) {
             return Err(RecordingError::TooLarge {
                 path: path.to_string(),
                 at: format!("{} {}", t.row_word, t.lines.get(k)),
                 column: shorten(&t.columns[i]),
-                text: v[k].to_string(),
-                value_mps2: v[k] * scale,
+                text: samples[k].to_string(),
+                value_mps2: samples[k] * scale,
             });
-        }
-        let mut samples = if idx[pos + 1..].contains(&i) {
-            v.clone()
-        } else {
-            t.values[i].take().expect("parsed")
-        };
-        for x in samples.iter_mut() {
-            *x *= scale;
         }
         channels.push(Channel {
             name: t.labels[i].clone(),
@@ -1351,6 +1346,19 @@ fn channels(
         });
     }
     Ok((channels, notes))
+}
+
+/// Multiplies every value by `scale` up to the first whose product is not finite or beyond
+/// ±[`MAX_ABS_ACCEL_MPS2`], which is left unscaled; returns its index.
+fn scale_checked(values: &mut [f64], scale: f64) -> Option<usize> {
+    for (k, x) in values.iter_mut().enumerate() {
+        let y = *x * scale;
+        if !(y.is_finite() && y.abs() <= MAX_ABS_ACCEL_MPS2) {
+            return Some(k);
+        }
+        *x = y;
+    }
+    None
 }
 
 #[cfg(test)]

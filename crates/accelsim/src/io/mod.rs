@@ -8,5 +8,6 @@
 //! raw counts: s = g₀/counts-per-g). [`crate::model::decode`] decodes ADC counts through a
 //! part's own model (the paper's eq. (4)).
 
+mod decimal;
 pub mod output;
 pub mod recording;

@@ -14,6 +14,7 @@ use std::fs::File;
 use std::io::{self, BufWriter, Write};
 use std::path::{Path, PathBuf};
 
+use super::decimal::{self, TimeStep};
 use crate::signal::sim::Sample;
 use crate::spec::units::STANDARD_GRAVITY_MPS2;
 use crate::spec::AxisSet;
@@ -83,7 +84,12 @@ pub struct SampleWriter<W: Write> {
     rate_hz: f64,
     row: u64,
     rows: u64,
+    /// The chunk's bytes. CSV rows are written into it at an index (its length is only
+    /// grown, never cleared, so bytes are not zeroed again for each chunk); NPY rows are
+    /// appended.
     line: Vec<u8>,
+    /// The exact decimal step of the time column, when the rate has one.
+    time: Option<TimeStep>,
     /// Scale of the truth columns (m/s² → unit), when the file has them.
     truth: Option<f64>,
     /// CSV value columns with this many decimals instead of shortest round-trip form.
@@ -183,6 +189,7 @@ impl<W: Write> SampleWriter<W> {
             row: 0,
             rows,
             line: Vec::with_capacity(1 << 16),
+            time: TimeStep::new(rate_hz),
             truth: truth.map(AccelUnit::from_mps2),
             digits: None,
         })
@@ -233,14 +240,20 @@ impl<W: Write> SampleWriter<W> {
                 "more samples than the header announced",
             ));
         }
-        self.line.clear();
-        match self.format {
-            Format::Npy if self.axes.len() == 3 && truth.is_none() => self.pack_npy3(samples),
-            Format::Npy => self.pack_npy(samples, truth),
+        let end = match self.format {
+            Format::Npy => {
+                self.line.clear();
+                if self.axes.len() == 3 && truth.is_none() {
+                    self.pack_npy3(samples);
+                } else {
+                    self.pack_npy(samples, truth);
+                }
+                self.line.len()
+            }
             Format::Csv => self.pack_csv(samples, truth),
-        }
+        };
         self.row += samples.len() as u64;
-        self.out.write_all(&self.line)
+        self.out.write_all(&self.line[..end])
     }
 
     /// The common NPY layout (t and three axes, no truth): each row's four little-endian
@@ -276,33 +289,53 @@ impl<W: Write> SampleWriter<W> {
         }
     }
 
-    /// CSV rows: time in shortest round-trip form, the other columns likewise or, with
+    /// CSV rows, written into `self.line` from its start; returns their length. Time in
+    /// shortest round-trip form (its exact decimal by integer arithmetic where that is the
+    /// same text, [`decimal`]), the other columns likewise or, with
     /// [`SampleWriter::digits`], with a fixed number of decimals ([`push_fixed`]).
-    fn pack_csv(&mut self, samples: &[Sample], truth: Option<&[Sample]>) {
+    fn pack_csv(&mut self, samples: &[Sample], truth: Option<&[Sample]>) -> usize {
         let mut fmt = ryu::Buffer::new();
         let truth_scale = self.truth.unwrap_or(1.0);
         let digits = self.digits;
         let pow10 = digits.map_or(1.0, |d| 10f64.powi(d as i32));
-        let line = &mut self.line;
-        let mut value = |line: &mut Vec<u8>, x: f64| match digits {
-            Some(d) => push_fixed(line, x, d, pow10, &mut fmt),
-            None => line.extend_from_slice(fmt.format(x).as_bytes()),
+        let columns = self.axes.len() * if truth.is_some() { 2 } else { 1 };
+        let row_max = (1 + columns) * (1 + decimal::NUMBER_MAX);
+        let mut clock = self
+            .time
+            .and_then(|step| step.clock(self.row, samples.len()));
+        let value = |buf: &mut [u8], at: usize, x: f64, fmt: &mut ryu::Buffer| {
+            buf[at] = b',';
+            match digits {
+                Some(d) => decimal::fixed(buf, at + 1, x, d, pow10, fmt),
+                None => decimal::put_bytes(buf, at + 1, fmt.format(x).as_bytes()),
+            }
         };
+        let buf = &mut self.line;
+        let mut at = 0;
         for (k, s) in samples.iter().enumerate() {
-            let t = (self.row + k as u64) as f64 / self.rate_hz;
-            line.extend_from_slice(ryu::Buffer::new().format(t).as_bytes());
+            if buf.len() < at + row_max {
+                buf.resize((at + row_max).max(2 * buf.len()), 0);
+            }
+            let i = self.row + k as u64;
+            at = match &mut clock {
+                Some(c) => c.put(buf, at, i, self.rate_hz, &mut fmt),
+                None => {
+                    let t = i as f64 / self.rate_hz;
+                    decimal::put_bytes(buf, at, fmt.format(t).as_bytes())
+                }
+            };
             for &i in &self.axes {
-                line.push(b',');
-                value(line, s[i] * self.scale);
+                at = value(buf, at, s[i] * self.scale, &mut fmt);
             }
             if let Some(tr) = truth {
                 for &i in &self.axes {
-                    line.push(b',');
-                    value(line, tr[k][i] * truth_scale);
+                    at = value(buf, at, tr[k][i] * truth_scale, &mut fmt);
                 }
             }
-            line.push(b'\n');
+            buf[at] = b'\n';
+            at += 1;
         }
+        at
     }
 
     /// Checks every announced row was written, flushes, and returns the writer.
@@ -326,77 +359,15 @@ pub const MAX_DIGITS: u32 = 15;
 /// `x = -0.00123449`, `digits = 6`: the integer r = round(x·10^digits) (half away from
 /// zero, of the double product), printed with a decimal point `digits` places from the
 /// right. Values whose product is ≥ 2⁵³ in magnitude, and non-finite values, are written
-/// in shortest round-trip form instead (as without `digits`).
+/// in shortest round-trip form instead (as without `digits`). `pow10` is 10^digits.
+///
+/// # Panics
+/// If `digits` is above [`MAX_DIGITS`].
 pub fn push_fixed(line: &mut Vec<u8>, x: f64, digits: u32, pow10: f64, ryu: &mut ryu::Buffer) {
-    let p = x * pow10;
-    // Also NaN (every comparison false) and ±∞.
-    if p.is_nan() || p.abs() >= 9_007_199_254_740_992.0 {
-        line.extend_from_slice(ryu.format(x).as_bytes());
-        return;
-    }
-    if x < 0.0 {
-        line.push(b'-');
-    }
-    // |r| < 2⁵³; integer part and `digits` fraction digits, two at a time from the right.
-    let u = p.round().abs() as u64;
-    let scale = POW10[digits as usize];
-    let (mut int, mut frac) = (u / scale, u % scale);
-    let mut buf = [0u8; 40];
-    let mut at = buf.len();
-    let mut left = digits as usize;
-    while left >= 2 {
-        let d = (frac % 100) as usize;
-        frac /= 100;
-        at -= 2;
-        buf[at..at + 2].copy_from_slice(&PAIRS[2 * d..2 * d + 2]);
-        left -= 2;
-    }
-    if left == 1 {
-        at -= 1;
-        buf[at] = b'0' + frac as u8;
-    }
-    if digits > 0 {
-        at -= 1;
-        buf[at] = b'.';
-    }
-    while int >= 100 {
-        let d = (int % 100) as usize;
-        int /= 100;
-        at -= 2;
-        buf[at..at + 2].copy_from_slice(&PAIRS[2 * d..2 * d + 2]);
-    }
-    if int >= 10 {
-        at -= 2;
-        buf[at..at + 2].copy_from_slice(&PAIRS[2 * int as usize..2 * int as usize + 2]);
-    } else {
-        at -= 1;
-        buf[at] = b'0' + int as u8;
-    }
-    line.extend_from_slice(&buf[at..]);
+    let mut buf = [0u8; decimal::NUMBER_MAX];
+    let end = decimal::fixed(&mut buf, 0, x, digits, pow10, ryu);
+    line.extend_from_slice(&buf[..end]);
 }
-
-/// 10^k, k = 0 … [`MAX_DIGITS`].
-const POW10: [u64; 16] = {
-    let mut t = [1u64; 16];
-    let mut k = 1;
-    while k < 16 {
-        t[k] = t[k - 1] * 10;
-        k += 1;
-    }
-    t
-};
-
-/// "00", "01", … "99".
-const PAIRS: [u8; 200] = {
-    let mut t = [0u8; 200];
-    let mut k = 0;
-    while k < 100 {
-        t[2 * k] = b'0' + (k / 10) as u8;
-        t[2 * k + 1] = b'0' + (k % 10) as u8;
-        k += 1;
-    }
-    t
-};
 
 /// NPY v1.0 header for a C-order float64 array of shape (rows, cols), padded so the data
 /// start on a 64-byte boundary.
@@ -764,6 +735,152 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The CSV rows from row `first` as the writer printed them before its integer
+    /// formatting: time and values through `ryu`, or values in the previous fixed form.
+    #[allow(clippy::too_many_arguments)]
+    fn csv_rows_before(
+        samples: &[Sample],
+        truth: Option<&[Sample]>,
+        axes: &[usize],
+        scale: f64,
+        truth_scale: f64,
+        rate: f64,
+        first: u64,
+        digits: Option<u32>,
+    ) -> String {
+        let value = |x: f64| match digits {
+            Some(d) => crate::io::decimal::tests::fixed_before(x, d),
+            None => ryu::Buffer::new().format(x).to_string(),
+        };
+        let mut out = String::new();
+        for (k, s) in samples.iter().enumerate() {
+            let t = (first + k as u64) as f64 / rate;
+            out += ryu::Buffer::new().format(t);
+            for &i in axes {
+                out += &format!(",{}", value(s[i] * scale));
+            }
+            if let Some(tr) = truth {
+                for &i in axes {
+                    out += &format!(",{}", value(tr[k][i] * truth_scale));
+                }
+            }
+            out.push('\n');
+        }
+        out
+    }
+
+    #[test]
+    fn csv_rows_are_the_bytes_of_the_previous_writer_in_every_mode() {
+        // Values: a spread of accelerations, and special ones.
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        let special = [
+            0.0,
+            -0.0,
+            f64::NAN,
+            f64::INFINITY,
+            -1e300,
+            5e-324,
+            0.5,
+            -2.5e-7,
+        ];
+        let values: Vec<Sample> = (0..700)
+            .map(|k| {
+                let mut s = [0.0; 3];
+                for v in &mut s {
+                    let r = next();
+                    *v = if k % 50 == 7 {
+                        special[(r % special.len() as u64) as usize]
+                    } else {
+                        ((r >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 40.0
+                    };
+                }
+                s
+            })
+            .collect();
+        let truth: Vec<Sample> = values.iter().map(|s| [s[2], s[0], -s[1]]).collect();
+        let axis_sets = [
+            AxisSet([true; 3]),
+            AxisSet([false, false, true]),
+            AxisSet([true, false, true]),
+        ];
+        let mut cases = 0;
+        for rate in [1000.0, 100.0, 1600.0, 3200.0, 3.0, 1000.5, 1e6, 0.5] {
+            let last = TimeStep::new(rate).map_or(1 << 40, |s| ((1u64 << 50) - 1) / s.m);
+            for first in [0, 123_456_789, last - 300] {
+                for digits in [None, Some(0), Some(3), Some(6), Some(15)] {
+                    for (a, axes) in axis_sets.iter().enumerate() {
+                        for with_truth in [false, true] {
+                            let (suffix, scale) = if a == 1 {
+                                ("V", 1.0)
+                            } else {
+                                ("g", 1.0 / 9.80665)
+                            };
+                            let mut out = Vec::new();
+                            let w = if with_truth {
+                                SampleWriter::with_truth(
+                                    &mut out,
+                                    Format::Csv,
+                                    *axes,
+                                    suffix,
+                                    scale,
+                                    AccelUnit::Mps2,
+                                    rate,
+                                    u64::MAX,
+                                )
+                            } else {
+                                SampleWriter::with_unit(
+                                    &mut out,
+                                    Format::Csv,
+                                    *axes,
+                                    suffix,
+                                    scale,
+                                    rate,
+                                    u64::MAX,
+                                )
+                            };
+                            let mut w = w.unwrap().digits(digits).unwrap();
+                            w.row = first;
+                            // Chunks of uneven lengths, the last one crossing N = 2^50.
+                            let mut at = 0;
+                            for len in [1, 299, 400] {
+                                let chunk = &values[at..at + len];
+                                if with_truth {
+                                    w.write_with_truth(chunk, &truth[at..at + len]).unwrap();
+                                } else {
+                                    w.write(chunk).unwrap();
+                                }
+                                at += len;
+                            }
+                            drop(w);
+                            let text = String::from_utf8(out).unwrap();
+                            let (_, rows) = text.split_once('\n').unwrap();
+                            let axes: Vec<usize> = axes.iter().map(|a| a as usize).collect();
+                            let want = csv_rows_before(
+                                &values,
+                                with_truth.then_some(&truth[..]),
+                                &axes,
+                                scale,
+                                1.0,
+                                rate,
+                                first,
+                                digits,
+                            );
+                            assert_eq!(rows, want, "rate {rate} first {first} digits {digits:?} axes {a} truth {with_truth}");
+                            cases += 1;
+                        }
+                    }
+                }
+            }
+        }
+        assert_eq!(cases, 8 * 3 * 5 * 3 * 2);
     }
 
     #[test]

@@ -103,7 +103,7 @@ impl Clock {
     /// first) at `buf[at..]` (room for [`NUMBER_MAX`] bytes), steps to the next row, and
     /// returns the end. `rate_hz` is the rate the step was made from, for the rows
     /// written through `ryu`.
-    #[inline]
+    #[inline(always)]
     pub(crate) fn put(
         &mut self,
         buf: &mut [u8],
@@ -145,7 +145,7 @@ pub(crate) fn put_bytes(buf: &mut [u8], at: usize, text: &[u8]) -> usize {
 }
 
 /// Writes `v` (< 10^16) in decimal at `buf[at..]`; returns the end.
-#[inline]
+#[inline(always)]
 fn put_uint(buf: &mut [u8], at: usize, v: u64) -> usize {
     if v < 10 {
         buf[at] = b'0' + v as u8;
@@ -160,22 +160,39 @@ fn put_uint(buf: &mut [u8], at: usize, v: u64) -> usize {
     put_padded(buf, at, v, len)
 }
 
-/// Writes the `width` low decimal digits of `v`, zero-padded, at `buf[at..]`; returns
-/// the end.
+/// Writes `v` (< 10^`width`, `width` ≤ 16) in `width` decimal digits, zero-padded, at `buf[at..]`;
+/// returns the end. Two digits at a time from the right, in 32-bit arithmetic for
+/// `width` ≤ 9.
 #[inline(always)]
-fn put_padded(buf: &mut [u8], at: usize, mut v: u64, width: usize) -> usize {
-    let end = at + width;
-    let mut i = end;
-    while i >= at + 2 {
-        let d = (v % 100) as usize;
-        v /= 100;
-        i -= 2;
-        buf[i..i + 2].copy_from_slice(&PAIRS[2 * d..2 * d + 2]);
+fn put_padded(buf: &mut [u8], at: usize, v: u64, width: usize) -> usize {
+    let dst = &mut buf[at..at + width];
+    let mut i = width;
+    if width <= 9 {
+        let mut v = v as u32;
+        while i >= 2 {
+            let d = (v % 100) as usize;
+            v /= 100;
+            i -= 2;
+            dst[i] = PAIRS[2 * d];
+            dst[i + 1] = PAIRS[2 * d + 1];
+        }
+        if i == 1 {
+            dst[0] = b'0' + (v % 10) as u8;
+        }
+    } else {
+        let mut v = v;
+        while i >= 2 {
+            let d = (v % 100) as usize;
+            v /= 100;
+            i -= 2;
+            dst[i] = PAIRS[2 * d];
+            dst[i + 1] = PAIRS[2 * d + 1];
+        }
+        if i == 1 {
+            dst[0] = b'0' + (v % 10) as u8;
+        }
     }
-    if i > at {
-        buf[at] = b'0' + (v % 10) as u8;
-    }
-    end
+    at + width
 }
 
 /// Writes `x` with `digits` (0 … 15) decimals at `buf[at..]` (room for [`NUMBER_MAX`]
@@ -216,7 +233,8 @@ pub(crate) fn fixed(
 }
 
 /// [`fixed`] for `D` decimals.
-fn fixed_d<const D: u32>(
+#[inline(always)]
+pub(crate) fn fixed_d<const D: u32>(
     buf: &mut [u8],
     mut at: usize,
     x: f64,
@@ -229,8 +247,9 @@ fn fixed_d<const D: u32>(
         return put_bytes(buf, at, ryu.format(x).as_bytes());
     }
     // round(|p|), half away from zero: a < 2^53, so the truncation and a − ⌊a⌋ are exact.
-    let mut u = a as u64;
-    if a - u as f64 >= 0.5 {
+    // (Through i64: one conversion instruction each way on x86-64.)
+    let mut u = a as i64 as u64;
+    if a - u as i64 as f64 >= 0.5 {
         u += 1;
     }
     if x < 0.0 {

@@ -292,24 +292,44 @@ impl<W: Write> SampleWriter<W> {
     /// CSV rows, written into `self.line` from its start; returns their length. Time in
     /// shortest round-trip form (its exact decimal by integer arithmetic where that is the
     /// same text, [`decimal`]), the other columns likewise or, with
-    /// [`SampleWriter::digits`], with a fixed number of decimals ([`push_fixed`]).
+    /// [`SampleWriter::digits`], with a fixed number of decimals ([`push_fixed`]), through
+    /// a row loop made for each digit count.
     fn pack_csv(&mut self, samples: &[Sample], truth: Option<&[Sample]>) -> usize {
+        let pow10 = self.digits.map_or(1.0, |d| 10f64.powi(d as i32));
+        macro_rules! by_digits {
+            ($($d:literal)*) => {
+                match self.digits {
+                    None => self.pack_csv_as(samples, truth, |buf, at, x, fmt| {
+                        decimal::put_bytes(buf, at, fmt.format(x).as_bytes())
+                    }),
+                    $(Some($d) => self.pack_csv_as(samples, truth, |buf, at, x, fmt| {
+                        decimal::fixed_d::<$d>(buf, at, x, pow10, fmt)
+                    }),)*
+                    Some(d) => self.pack_csv_as(samples, truth, |buf, at, x, fmt| {
+                        decimal::fixed(buf, at, x, d, pow10, fmt)
+                    }),
+                }
+            };
+        }
+        by_digits!(0 1 2 3 4 5 6 7 8 9 10 11 12 13 14 15)
+    }
+
+    /// [`SampleWriter::pack_csv`] with `value(buf, at, x, ryu)` writing one value column
+    /// (at most [`decimal::NUMBER_MAX`] bytes) and returning its end.
+    #[inline(always)]
+    fn pack_csv_as(
+        &mut self,
+        samples: &[Sample],
+        truth: Option<&[Sample]>,
+        value: impl Fn(&mut [u8], usize, f64, &mut ryu::Buffer) -> usize,
+    ) -> usize {
         let mut fmt = ryu::Buffer::new();
         let truth_scale = self.truth.unwrap_or(1.0);
-        let digits = self.digits;
-        let pow10 = digits.map_or(1.0, |d| 10f64.powi(d as i32));
         let columns = self.axes.len() * if truth.is_some() { 2 } else { 1 };
         let row_max = (1 + columns) * (1 + decimal::NUMBER_MAX);
         let mut clock = self
             .time
             .and_then(|step| step.clock(self.row, samples.len()));
-        let value = |buf: &mut [u8], at: usize, x: f64, fmt: &mut ryu::Buffer| {
-            buf[at] = b',';
-            match digits {
-                Some(d) => decimal::fixed(buf, at + 1, x, d, pow10, fmt),
-                None => decimal::put_bytes(buf, at + 1, fmt.format(x).as_bytes()),
-            }
-        };
         let buf = &mut self.line;
         let mut at = 0;
         for (k, s) in samples.iter().enumerate() {
@@ -324,12 +344,14 @@ impl<W: Write> SampleWriter<W> {
                     decimal::put_bytes(buf, at, fmt.format(t).as_bytes())
                 }
             };
-            for &i in &self.axes {
-                at = value(buf, at, s[i] * self.scale, &mut fmt);
+            for &a in &self.axes {
+                buf[at] = b',';
+                at = value(buf, at + 1, s[a] * self.scale, &mut fmt);
             }
             if let Some(tr) = truth {
-                for &i in &self.axes {
-                    at = value(buf, at, tr[k][i] * truth_scale, &mut fmt);
+                for &a in &self.axes {
+                    buf[at] = b',';
+                    at = value(buf, at + 1, tr[k][a] * truth_scale, &mut fmt);
                 }
             }
             buf[at] = b'\n';

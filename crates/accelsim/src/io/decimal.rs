@@ -137,6 +137,21 @@ impl Clock {
     }
 }
 
+/// Writes `x` in shortest round-trip form at `buf[at..]` (room for [`NUMBER_MAX`] bytes),
+/// the text of `ryu`, and returns the end. Finite |x| < 10^15 through `zmij` (Schubfach
+/// with the yy/xjb digit generation, also the shortest and closest digits, in Ryū's layout
+/// wherever the decimal exponent is negative or small; the two agree byte for byte there,
+/// checked by the tests below), anything else (±∞, NaN, |x| ≥ 10^15, whose exponent form
+/// zmij writes `1e+15`) through `ryu`.
+#[inline(always)]
+pub(crate) fn shortest(buf: &mut [u8], at: usize, x: f64, ryu: &mut ryu::Buffer) -> usize {
+    if x.abs() < 1e15 {
+        put_bytes(buf, at, zmij::Buffer::new().format_finite(x).as_bytes())
+    } else {
+        put_bytes(buf, at, ryu.format(x).as_bytes())
+    }
+}
+
 /// Copies `text` to `buf[at..]`; returns the end.
 #[inline]
 pub(crate) fn put_bytes(buf: &mut [u8], at: usize, text: &[u8]) -> usize {
@@ -400,6 +415,95 @@ pub(crate) mod tests {
                     prop_assert_eq!(g, &ryu_time(first + k as u64, rate));
                 }
             }
+        }
+    }
+
+    fn shortest_now(x: f64) -> String {
+        let mut buf = [0u8; NUMBER_MAX + 8];
+        let end = shortest(&mut buf, 5, x, &mut ryu::Buffer::new());
+        String::from_utf8(buf[5..end].to_vec()).unwrap()
+    }
+
+    fn assert_shortest_is_ryu(x: f64) {
+        assert_eq!(
+            shortest_now(x),
+            ryu::Buffer::new().format(x),
+            "{x:e} ({:#x})",
+            x.to_bits()
+        );
+    }
+
+    #[test]
+    fn shortest_text_equals_ryu_at_special_values_and_around_powers_of_ten() {
+        for x in [
+            0.0,
+            -0.0,
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::MAX,
+            f64::MIN,
+        ] {
+            assert_shortest_is_ryu(x);
+        }
+        for x in [
+            f64::MIN_POSITIVE,
+            5e-324,
+            1e-5,
+            1e15,
+            1e16,
+            0.1,
+            0.3,
+            1.0 / 3.0,
+            2.0 / 3.0,
+        ] {
+            assert_shortest_is_ryu(x);
+            assert_shortest_is_ryu(-x);
+        }
+        // 300 consecutive doubles on each side of ±10^e and ±2^e, where the layout
+        // (fixed or exponent form) and the digit count change.
+        let mut centres: Vec<f64> = (-324..=17)
+            .map(|e| format!("1e{e}").parse().unwrap())
+            .collect();
+        centres.extend((-1074..=60).map(|e| 2f64.powi(e)));
+        for c in centres {
+            let b = c.to_bits();
+            for d in 0..300u64 {
+                for bits in [b.wrapping_add(d), b.wrapping_sub(d)] {
+                    let x = f64::from_bits(bits);
+                    assert_shortest_is_ryu(x);
+                    assert_shortest_is_ryu(-x);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn shortest_text_equals_ryu_on_a_million_accelerations() {
+        // The values of a CSV file: g-scaled accelerations and volts, 1e-7 … 20 in size.
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        for _ in 0..1_000_000 {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            let u = (state >> 11) as f64 / (1u64 << 53) as f64;
+            let x = (u - 0.5) * 40.0 * 10f64.powi(-((state % 8) as i32));
+            assert_shortest_is_ryu(x);
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(20_000))]
+        #[test]
+        fn shortest_text_equals_ryu_on_any_bits(bits in any::<u64>()) {
+            let x = f64::from_bits(bits);
+            prop_assert_eq!(shortest_now(x), ryu::Buffer::new().format(x).to_string());
+        }
+
+        #[test]
+        fn shortest_text_equals_ryu_at_any_magnitude(m in 1.0f64..10.0, e in -330i32..20) {
+            let x = m * 10f64.powi(e);
+            prop_assert_eq!(shortest_now(x), ryu::Buffer::new().format(x).to_string());
         }
     }
 

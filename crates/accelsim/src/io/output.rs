@@ -299,9 +299,7 @@ impl<W: Write> SampleWriter<W> {
         macro_rules! by_digits {
             ($($d:literal)*) => {
                 match self.digits {
-                    None => self.pack_csv_as(samples, truth, |buf, at, x, fmt| {
-                        decimal::put_bytes(buf, at, fmt.format(x).as_bytes())
-                    }),
+                    None => self.pack_csv_as(samples, truth, decimal::shortest),
                     $(Some($d) => self.pack_csv_as(samples, truth, |buf, at, x, fmt| {
                         decimal::fixed_d::<$d>(buf, at, x, pow10, fmt)
                     }),)*

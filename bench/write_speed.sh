@@ -4,7 +4,8 @@
 #
 #   bash bench/write_speed.sh                         # 1 h at 1 kHz, REPS=5
 #   DUR=24h REPS=3 bash bench/write_speed.sh          # the 24 h run (2.76 GB per NPY file)
-#   BEFORE=/path/to/old/accelsim bash bench/write_speed.sh   # also time another binary
+#   BEFORE=/path/to/old/accelsim bash bench/write_speed.sh   # also time another binary: each
+#                                     # npy*/csv* case again as before-CASE, interleaved
 #   CASES="npy-new npy-replace dd-new dd-replace" bash bench/write_speed.sh   # a subset
 #
 # Every case runs REPS times, interleaved (case order rotated each repetition), so all see
@@ -16,6 +17,7 @@
 #   dd-replace    the same over an existing F.bin (dd truncates it, as a replace frees it)
 #   csv           ... -o F.csv (replacing; shortest round-trip numbers)
 #   csv-digits6   ... --digits 6 -o F.csv (replacing)
+#   csv1, csv1-digits6   the same with --threads 1
 # Wall time and CPU (user + sys) from GNU time (%e, %U + %S; %M peak RSS); files under $TMPDIR (default /tmp), deleted.
 set -euo pipefail
 trap 'rc=$?; echo "write_speed.sh: FAILED (exit $rc) at line $LINENO: $BASH_COMMAND" >&2; exit $rc' ERR
@@ -55,8 +57,10 @@ timed() { # CASE CMD... : run under GNU time, record wall and peak RSS
     printf '  %-20s %8.2f s %8.1f M samples/s  CPU %6.2f s  peak RSS %7d KB\n' "$case" "$wall" \
         "$(echo "$N / $wall / 1000000" | bc -l)" "$(echo "$user + $sys" | bc -l)" "$rss"
 }
-one() { # CASE
-    case $1 in
+one() { # CASE: a case of the list above, or before-CASE for the same with $BEFORE
+    local BIN=$BIN c=$1
+    if [[ $c == before-* ]]; then BIN=$BEFORE; c=${c#before-}; fi
+    case $c in
     npy-new) rm -f "$WORK/a.npy"; sync; timed "$1" "$BIN" "${SIM[@]}" -o "$WORK/a.npy" ;;
     npy-replace) [ -f "$WORK/a.npy" ] || "$BIN" "${SIM[@]}" -o "$WORK/a.npy" 2>/dev/null; sync
         timed "$1" "$BIN" "${SIM[@]}" -o "$WORK/a.npy" ;;
@@ -69,12 +73,15 @@ one() { # CASE
         timed "$1" dd if=/dev/zero of="$WORK/d.bin" bs=1M count="$BYTES" iflag=count_bytes ;;
     csv) sync; timed "$1" "$BIN" "${SIM[@]}" -o "$WORK/a.csv" ;;
     csv-digits6) sync; timed "$1" "$BIN" "${SIM[@]}" --digits 6 -o "$WORK/a.csv" ;;
-    before-npy-replace) sync; timed "$1" "$BEFORE" "${SIM[@]}" -o "$WORK/a.npy" ;;
-    before-csv) sync; timed "$1" "$BEFORE" "${SIM[@]}" -o "$WORK/a.csv" ;;
+    csv1) sync; timed "$1" "$BIN" "${SIM[@]}" --threads 1 -o "$WORK/a.csv" ;;
+    csv1-digits6) sync; timed "$1" "$BIN" "${SIM[@]}" --threads 1 --digits 6 -o "$WORK/a.csv" ;;
+    *) echo "write_speed.sh: unknown case $1" >&2; exit 2 ;;
     esac
 }
 read -r -a CASES <<<"${CASES:-npy-new npy-replace dd-new dd-replace csv csv-digits6}"
-[ -z "${BEFORE:-}" ] || CASES+=(before-npy-replace before-csv)
+if [ -n "${BEFORE:-}" ]; then
+    for c in "${CASES[@]}"; do [[ $c == dd-* ]] || CASES+=("before-$c"); done
+fi
 for r in $(seq 1 "$REPS"); do
     echo "rep $r"
     k=${#CASES[@]}
@@ -104,6 +111,6 @@ ratio("npy-new", "npy1-new", "NPY new, all cores / --threads 1 (speed-up)")
 ratio("npy-replace", "npy1-replace", "NPY replace, all cores / --threads 1 (speed-up)")
 ratio("csv", "npy-replace", "CSV / NPY (throughput ratio)")
 ratio("csv-digits6", "npy-replace", "CSV --digits 6 / NPY")
-ratio("npy-replace", "before-npy-replace", "speed-up NPY replace, this / BEFORE")
-ratio("csv", "before-csv", "speed-up CSV, this / BEFORE")
+for c in list(rows):
+    ratio(c, "before-" + c, f"speed-up {c}, this / BEFORE")
 EOF

@@ -258,7 +258,7 @@ pub(crate) fn fixed_d<const D: u32>(
 ) -> usize {
     let a = (x * pow10).abs();
     // Also NaN (every comparison false) and ±∞.
-    if !(a < 9_007_199_254_740_992.0) {
+    if a.is_nan() || a >= 9_007_199_254_740_992.0 {
         return put_bytes(buf, at, ryu.format(x).as_bytes());
     }
     // round(|p|), half away from zero: a < 2^53, so the truncation and a − ⌊a⌋ are exact.

@@ -142,9 +142,15 @@ impl Clock {
 /// with the yy/xjb digit generation, also the shortest and closest digits, in Ryū's layout
 /// wherever the decimal exponent is negative or small; the two agree byte for byte there,
 /// checked by the tests below), anything else (±∞, NaN, |x| ≥ 10^15, whose exponent form
-/// zmij writes `1e+15`) through `ryu`.
+/// zmij writes `1e+15`) through `ryu`. (`_pow10` unused: the signature of [`fixed_d`].)
 #[inline(always)]
-pub(crate) fn shortest(buf: &mut [u8], at: usize, x: f64, ryu: &mut ryu::Buffer) -> usize {
+pub(crate) fn shortest(
+    buf: &mut [u8],
+    at: usize,
+    x: f64,
+    _pow10: f64,
+    ryu: &mut ryu::Buffer,
+) -> usize {
     if x.abs() < 1e15 {
         put_bytes(buf, at, zmij::Buffer::new().format_finite(x).as_bytes())
     } else {
@@ -420,7 +426,7 @@ pub(crate) mod tests {
 
     fn shortest_now(x: f64) -> String {
         let mut buf = [0u8; NUMBER_MAX + 8];
-        let end = shortest(&mut buf, 5, x, &mut ryu::Buffer::new());
+        let end = shortest(&mut buf, 5, x, 1.0, &mut ryu::Buffer::new());
         String::from_utf8(buf[5..end].to_vec()).unwrap()
     }
 

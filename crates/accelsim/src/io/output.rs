@@ -299,12 +299,10 @@ impl<W: Write> SampleWriter<W> {
         macro_rules! by_digits {
             ($($d:literal)*) => {
                 match self.digits {
-                    None => self.pack_csv_as(samples, truth, decimal::shortest),
-                    $(Some($d) => self.pack_csv_as(samples, truth, |buf, at, x, fmt| {
-                        decimal::fixed_d::<$d>(buf, at, x, pow10, fmt)
-                    }),)*
-                    Some(d) => self.pack_csv_as(samples, truth, |buf, at, x, fmt| {
-                        decimal::fixed(buf, at, x, d, pow10, fmt)
+                    None => self.pack_csv_as(samples, truth, pow10, decimal::shortest),
+                    $(Some($d) => self.pack_csv_as(samples, truth, pow10, decimal::fixed_d::<$d>),)*
+                    Some(d) => self.pack_csv_as(samples, truth, pow10, |buf, at, x, p, fmt| {
+                        decimal::fixed(buf, at, x, d, p, fmt)
                     }),
                 }
             };
@@ -312,14 +310,16 @@ impl<W: Write> SampleWriter<W> {
         by_digits!(0 1 2 3 4 5 6 7 8 9 10 11 12 13 14 15)
     }
 
-    /// [`SampleWriter::pack_csv`] with `value(buf, at, x, ryu)` writing one value column
-    /// (at most [`decimal::NUMBER_MAX`] bytes) and returning its end.
+    /// [`SampleWriter::pack_csv`] with `value(buf, at, x, pow10, ryu)` writing one value
+    /// column (at most [`decimal::NUMBER_MAX`] bytes) and returning its end (a function
+    /// item, inlined here).
     #[inline(always)]
     fn pack_csv_as(
         &mut self,
         samples: &[Sample],
         truth: Option<&[Sample]>,
-        value: impl Fn(&mut [u8], usize, f64, &mut ryu::Buffer) -> usize,
+        pow10: f64,
+        value: impl Fn(&mut [u8], usize, f64, f64, &mut ryu::Buffer) -> usize,
     ) -> usize {
         let mut fmt = ryu::Buffer::new();
         let truth_scale = self.truth.unwrap_or(1.0);
@@ -344,12 +344,12 @@ impl<W: Write> SampleWriter<W> {
             };
             for &a in &self.axes {
                 buf[at] = b',';
-                at = value(buf, at + 1, s[a] * self.scale, &mut fmt);
+                at = value(buf, at + 1, s[a] * self.scale, pow10, &mut fmt);
             }
             if let Some(tr) = truth {
                 for &a in &self.axes {
                     buf[at] = b',';
-                    at = value(buf, at + 1, tr[k][a] * truth_scale, &mut fmt);
+                    at = value(buf, at + 1, tr[k][a] * truth_scale, pow10, &mut fmt);
                 }
             }
             buf[at] = b'\n';

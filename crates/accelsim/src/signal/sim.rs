@@ -696,7 +696,11 @@ impl FullChain {
             for i in 0..3 {
                 z[i] = fa[i] * z[i] + fb[i] * b.sx[i][j] + fq[i] * b.eps[i][j];
             }
-            *slot = [0, 1, 2].map(|i| clamp_fast(z[i], lo[i], hi[i]) * mask[i]);
+            // A plain loop, not an array `map`: the map was not always inlined (its call
+            // cost a fifth of the chain in some builds).
+            for i in 0..3 {
+                slot[i] = clamp_fast(z[i], lo[i], hi[i]) * mask[i];
+            }
         }
     }
 

@@ -8,12 +8,13 @@
 #   CASES="t1-new t2-new" bash bench/threads.sh   # a subset
 #
 # Cases (F under $TMPDIR, default /tmp):
-#   tN-new       accelsim simulate ADXL335 --duration $DUR --rate 1kHz --threads N -o F.npy (F absent)
+#   tN-new       accelsim simulate ADXL335 --duration $DUR --rate 1kHz --threads N -o F.npy (F absent; N = 1, 2)
 #   tN-replace   the same over the previous run's F.npy
 #   tN-null      the same to /dev/null (--format npy)
-#   t2m-null, t2n-new, t2n-replace
-#                --threads 2 with the other split than the default for that output
-#                (the hidden --ahead-work model|noise; a file defaults to model, /dev/null to noise)
+#   t2X-KIND     --threads 2 with the work split X in place of the default for that
+#                output (the hidden --split): m model, n noise (the second thread's share),
+#                mw / nw the same plus a writing thread. A file defaults to model+writer
+#                (= t2mw), /dev/null to noise (= t2n).
 # Every output is compared with the single-thread one (cmp): a difference stops the script.
 set -euo pipefail
 trap 'rc=$?; echo "threads.sh: FAILED (exit $rc) at line $LINENO: $BASH_COMMAND" >&2; exit $rc' ERR
@@ -51,7 +52,10 @@ timed() { # CASE CMD...
 }
 one() { # CASE
     local c=$1 t=${1:1:1} extra=() f
-    case $c in t2m-*) extra=(--ahead-work model) ;; t2n-*) extra=(--ahead-work noise) ;; esac
+    case $c in
+    t2m-*) extra=(--split model) ;; t2n-*) extra=(--split noise) ;;
+    t2mw-*) extra=(--split model+writer) ;; t2nw-*) extra=(--split noise+writer) ;;
+    esac
     f="$WORK/$c.npy"
     case $c in
     *-new) rm -f "$f"; sync; timed "$c" "$BIN" "${SIM[@]}" --threads "$t" "${extra[@]}" -o "$f" ;;
@@ -61,7 +65,7 @@ one() { # CASE
     esac
     case $c in *-null) ;; *) cmp -s "$f" "$WORK/ref.npy" || { echo "$c: output differs from --threads 1" >&2; exit 1; } ;; esac
 }
-read -r -a CASES <<<"${CASES:-t1-new t2-new t2n-new t3-new t1-replace t2-replace t2n-replace t3-replace t1-null t2-null t2m-null t3-null}"
+read -r -a CASES <<<"${CASES:-t1-new t2-new t2m-new t2nw-new t1-replace t2-replace t2m-replace t2nw-replace t1-null t2-null t2mw-null}"
 for r in $(seq 1 "$REPS"); do
     echo "rep $r (load $(uptime | sed 's/.*load average: //'))"
     k=${#CASES[@]}

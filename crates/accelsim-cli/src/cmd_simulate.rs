@@ -167,15 +167,16 @@ pub struct Args {
     /// Run even when the estimated time or file size passes the limits (docs/RELIABILITY.md).
     #[arg(long)]
     force: bool,
-    /// Threads (default: all cores): with 2 the random numbers are drawn ahead on a second
-    /// thread; with 3 or more the output is also written on a thread of its own. The output
-    /// is the same bytes at any thread count.
+    /// Threads (default: all cores). With 2 or more the random numbers are computed ahead on
+    /// a second thread (to a file, with the sensor equation, while a third writes; writing
+    /// waits on the kernel much of the time). The output is the same bytes at any count.
     #[arg(long)]
     threads: Option<usize>,
-    /// Benchmarks only (bench/threads.sh): the second thread's share, `noise` or `model`,
-    /// instead of the choice by output (a file: model; otherwise noise).
-    #[arg(long, hide = true, value_parser = ["noise", "model"])]
-    ahead_work: Option<String>,
+    /// Benchmarks only (bench/threads.sh): how the work is split with --threads ≥ 2, in
+    /// place of the choice by output (a file: model+writer; otherwise noise): the second
+    /// thread's share `noise` or `model`, `+writer` for a thread that writes.
+    #[arg(long, hide = true, value_parser = ["noise", "model", "noise+writer", "model+writer"])]
+    split: Option<String>,
 }
 
 const CHUNK: usize = 32768;
@@ -396,16 +397,21 @@ fn go<S: Scenario + Clone + Send + 'static>(
     let mut recorder = a.plot.as_ref().map(|_| TraceRecorder::new(total, rate));
     let want_truth = a.truth || (show_truth && recorder.is_some());
     let threads = crate::limits::effective_threads(crate::limits::threads(a.threads));
-    // Writing a file costs the writing thread much time per sample (the kernel's copy into
-    // the page cache): the sensor equation then goes to the other thread too
-    // (docs/BENCHMARKS.md has both splits measured).
+    // Writing a file costs much time per sample in the kernel (the copy into the page
+    // cache): then the writing gets a thread and the sensor equation goes ahead with the
+    // noise (docs/BENCHMARKS.md has each split measured).
     let to_file = a.output != "-" && std::fs::metadata(&a.output).map_or(true, |m| m.is_file());
-    let work = match a.ahead_work.as_deref() {
-        Some("model") => AheadWork::Model,
-        Some(_) => AheadWork::Noise,
-        None if to_file => AheadWork::Model,
-        None => AheadWork::Noise,
+    let split = match a.split.as_deref() {
+        Some(s) => s,
+        None if to_file => "model+writer",
+        None => "noise",
     };
+    let work = if split.starts_with("model") {
+        AheadWork::Model
+    } else {
+        AheadWork::Noise
+    };
+    let writer_thread = split.ends_with("+writer");
     let axes = spec.axes;
     let mut pump = |w: &mut dyn Write| -> Result<()> {
         let (suffix, scale) = match stage.stage() {
@@ -437,7 +443,14 @@ fn go<S: Scenario + Clone + Send + 'static>(
             Ok(())
         };
         let produce = |sim: &mut Simulator<S>, b: &mut Batch| produce(sim, stage, want_truth, b);
-        pipeline(&mut sim, threads, produce, consume, want_truth, work)?;
+        pipeline(
+            &mut sim,
+            threads,
+            produce,
+            consume,
+            want_truth,
+            (work, writer_thread),
+        )?;
         writer.finish()?;
         Ok(())
     };
@@ -526,11 +539,11 @@ fn produce<S: Scenario>(
 
 /// Runs `produce` until the run ends and hands each chunk, in order, to `consume`.
 ///
-/// With one thread, everything in turn on this one. With two, the random numbers (and, per
+/// With one thread, everything in turn on this one. With more, the random numbers (and, per
 /// `work`, the sensor equation) are computed ahead on a second thread
-/// ([`Simulator::draw_ahead`]) and the rest in turn here. With
-/// three or more, also the simulation runs on a thread of its own while this one writes:
-/// the chunks pass through a queue of [`PIPELINE_DEPTH`] buffers, in order. The output is
+/// ([`Simulator::draw_ahead`]); with `writer_thread` also the rest of the simulation runs
+/// on a thread of its own while this one writes: the chunks pass through a queue of
+/// [`PIPELINE_DEPTH`] buffers, in order. The output is
 /// the same bytes at any thread count (each chunk is computed by the same code from the
 /// same state; only where it runs changes). A failed `consume` (a full disk, a closed
 /// pipe) stops the simulation at its next chunk.
@@ -540,10 +553,10 @@ fn pipeline<S: Scenario + Clone + Send + 'static>(
     mut produce: impl FnMut(&mut Simulator<S>, &mut Batch) -> bool + Send,
     mut consume: impl FnMut(&Batch) -> Result<()>,
     want_truth: bool,
-    work: AheadWork,
+    (work, writer_thread): (AheadWork, bool),
 ) -> Result<()> {
     sim.draw_ahead(threads, work);
-    if threads <= 2 {
+    if threads <= 1 || !writer_thread {
         let mut b = Batch::new(want_truth);
         while produce(sim, &mut b) {
             consume(&b)?;

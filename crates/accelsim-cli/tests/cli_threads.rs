@@ -163,3 +163,31 @@ fn a_full_device_ends_a_threaded_run_with_an_error() {
         assert!(e.contains("/dev/full"), "--threads {t}: {e}");
     }
 }
+
+#[test]
+fn every_split_of_the_work_gives_the_same_bytes() {
+    // The hidden --split of bench/threads.sh: each way of dividing the run between threads.
+    let dir = tempfile::tempdir().unwrap();
+    let base = [
+        "simulate",
+        "ADXL335",
+        "--duration",
+        "100s",
+        "--rate",
+        "1kHz",
+        "--temperature",
+        "ramp:25degC..85degC/60s",
+    ];
+    let run = |extra: &[&str], name: &str| {
+        let mut a = base.to_vec();
+        a.extend_from_slice(extra);
+        a.extend_from_slice(&["-o", name]);
+        ok_in(dir.path(), &a);
+        fs::read(dir.path().join(name)).unwrap()
+    };
+    let want = run(&["--threads", "1"], "one.npy");
+    for split in ["noise", "model", "noise+writer", "model+writer"] {
+        let got = run(&["--threads", "2", "--split", split], "two.npy");
+        assert!(got == want, "--split {split} differs from --threads 1");
+    }
+}

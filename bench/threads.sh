@@ -23,18 +23,13 @@ set -E
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 REPS=${REPS:-3}
 DUR=${DUR:-24h}
-TMP=${TMPDIR:-/tmp}
-WORK=$(mktemp -d "$TMP/accelsim-threads.XXXXXX")
-trap 'rm -rf "$WORK"' EXIT
-if ! /usr/bin/time -f %e -o /dev/null true 2>/dev/null; then
-    echo "needs GNU time (/usr/bin/time): apt-get install time" >&2
-    exit 1
-fi
-cargo build --release -p accelsim-cli 2>&1 | tail -n 1
-BIN=target/release/accelsim
+# shellcheck source=bench/lib.sh
+. bench/lib.sh
+bench_workdir threads
+need_gnu_time
+build_release
+print_machine
 SIM=(simulate ADXL335 --duration "$DUR" --rate 1kHz)
-echo "machine: $(nproc) cores, $(lscpu | sed -n 's/^Model name: *//p'); $(df -T "$WORK" | awk 'NR==2 {print $2}') at $WORK"
-echo "date:    $(date -u +%Y-%m-%dT%H:%M:%SZ); load: $(uptime | sed 's/.*load average: //')"
 "$BIN" "${SIM[@]}" --threads 1 -o "$WORK/ref.npy" 2>/dev/null
 N=$((($(stat -c %s "$WORK/ref.npy") - 128) / 32))
 echo "run:     $BIN ${SIM[*]}: $N samples"

@@ -26,18 +26,12 @@ set -E
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 REPS=${REPS:-5}
 DUR=${DUR:-1h}
-TMP=${TMPDIR:-/tmp}
-WORK=$(mktemp -d "$TMP/accelsim-write.XXXXXX")
-trap 'rm -rf "$WORK"' EXIT
-if ! /usr/bin/time -f %e -o /dev/null true 2>/dev/null; then
-    echo "needs GNU time (/usr/bin/time): apt-get install time" >&2
-    exit 1
-fi
-
-cargo build --release -p accelsim-cli 2>&1 | tail -n 1
-BIN=target/release/accelsim
-echo "machine: $(nproc) cores, $(lscpu | sed -n 's/^Model name: *//p'); $(df -T "$WORK" | awk 'NR==2 {print $2}') at $WORK"
-echo "date:    $(date -u +%Y-%m-%dT%H:%M:%SZ); load: $(uptime | sed 's/.*load average: //')"
+# shellcheck source=bench/lib.sh
+. bench/lib.sh
+bench_workdir write
+need_gnu_time
+build_release
+print_machine
 
 SIM=(simulate ADXL335 --duration "$DUR" --rate 1kHz)
 "$BIN" "${SIM[@]}" -o "$WORK/probe.npy" 2>/dev/null

@@ -167,7 +167,8 @@ def simulate(part: Union[Part, Spec, str], duration: Union[float, str, None] = N
     ``supply=None`` V, ``adc_bits=None``, ``vref=None`` V, ``temperature=None`` (°C, or
     ``(start_c, end_c, ramp_s)``), ``model="general"`` (or the paper's ``eq3``, ``eq2``,
     ``eq1``), ``threads=1`` (2 or more: the random numbers are drawn ahead on a second
-    thread, ≈ 1.4× faster on two free cores; the same bits at any count).
+    thread (1.6× faster for the full chain in the engine bench on two free cores,
+    docs/BENCHMARKS.md); the same bits at any count).
 
     Same settings, same bits as ``accelsim simulate PART --instance … --seed … --units mps2
     -o run.npy``: ``np.load("run.npy")`` equals ``simulate(...).to_numpy()``.

@@ -425,7 +425,9 @@ fn go<S: Scenario + Clone + Send + 'static>(
         };
         let mut writer = writer.digits(a.digits)?;
         let consume = |b: &Batch| -> Result<()> {
-            let (y, truth) = (&b.y[..b.n], &b.truth[..b.truth.len().min(b.n)]);
+            // `truth` is kept only when wanted (empty otherwise, and then never read).
+            let y = &b.y[..b.n];
+            let truth: &[[f64; 3]] = if want_truth { &b.truth[..b.n] } else { &[] };
             if let Some(rec) = recorder.as_mut() {
                 for (k, v) in y.iter().enumerate() {
                     let t = (b.first + k as u64) as f64 / rate;

@@ -933,35 +933,10 @@ mod tests {
         assert_eq!(a, c);
     }
 
+    /// 20 s of the full chain, the ramp ending inside the run, so both branches of the
+    /// profile are hit.
     fn full_sim() -> Simulator<Still> {
-        let mut p = derive(
-            &crate::spec::catalog::get("adxl335").unwrap().unwrap(),
-            Convention::Datasheet,
-        );
-        for n in p.slow_noise.iter_mut() {
-            n.instability_floor_mps2 = 40e-6 * 9.80665;
-            n.instability_band_s = (0.1, 1000.0);
-            n.random_walk_mps2_rthz = 3e-6 * 9.80665;
-        }
-        let mut s = Simulator::new(
-            Part::new(&p, Instance::Worst),
-            Still::new(Orientation::default(), 9.81),
-            SimConfig {
-                rate_hz: 1000.0,
-                duration_s: 20.0,
-                seed: 3,
-                chain: Chain::full(),
-                ..SimConfig::default()
-            },
-        )
-        .unwrap();
-        // A ramp that ends inside the run, so both branches of the profile are hit.
-        s.set_temperature(Temperature::Ramp {
-            start_c: 25.0,
-            end_c: 85.0,
-            duration_s: 12.0,
-        });
-        s
+        full_run(20.0, 3, 12.0, false, None)
     }
 
     #[test]
@@ -974,9 +949,22 @@ mod tests {
     }
 
     /// A run of `seconds` at 1 kHz of the full ADXL335 chain with slow noise and a
-    /// temperature ramp, optionally behind a 4-pole anti-alias filter (a low-pass axis,
-    /// four draws per sample), optionally with its random numbers drawn ahead.
+    /// temperature ramp over half the run, optionally behind a 4-pole anti-alias filter (a
+    /// low-pass axis, four draws per sample), optionally with its random numbers drawn ahead.
     fn long_full(seconds: f64, anti_alias: bool, ahead: Option<AheadWork>) -> Simulator<Still> {
+        full_run(seconds, 11, seconds / 2.0, anti_alias, ahead)
+    }
+
+    /// The worst-case ADXL335 with 40 µg instability over 0.1–1000 s and 3 µg·√Hz random
+    /// walk, every stage on, `seconds` at 1 kHz under `seed`, a 25 → 85 °C ramp over
+    /// `ramp_s`; see [`long_full`] for the rest.
+    fn full_run(
+        seconds: f64,
+        seed: u64,
+        ramp_s: f64,
+        anti_alias: bool,
+        ahead: Option<AheadWork>,
+    ) -> Simulator<Still> {
         let mut p = derive(
             &crate::spec::catalog::get("adxl335").unwrap().unwrap(),
             Convention::Datasheet,
@@ -992,7 +980,7 @@ mod tests {
         let cfg = SimConfig {
             rate_hz: 1000.0,
             duration_s: seconds,
-            seed: 11,
+            seed,
             chain: Chain::full(),
             ..SimConfig::default()
         };
@@ -1005,7 +993,7 @@ mod tests {
         s.set_temperature(Temperature::Ramp {
             start_c: 25.0,
             end_c: 85.0,
-            duration_s: seconds / 2.0,
+            duration_s: ramp_s,
         });
         if let Some(work) = ahead {
             assert!(s.draw_ahead(2, work));

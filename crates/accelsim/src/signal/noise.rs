@@ -229,6 +229,60 @@ impl Term {
             }
         };
     }
+    /// `deltas.len()` updates in a row, each one's change of [`Term::slope`] written to
+    /// `deltas`: the same operations as that many calls of [`Term::advance`], with the kind
+    /// matched once.
+    #[inline]
+    fn advance_recording(&mut self, deltas: &mut [f64]) {
+        let inv_m = self.inv_m;
+        let (mut at, mut next) = (self.at, self.next);
+        let rng = &mut self.rng;
+        let change = |at: f64, next: f64, new_at: f64, new_next: f64| {
+            (new_next - new_at) * inv_m - (next - at) * inv_m
+        };
+        match &mut self.kind {
+            Kind::GaussMarkov { phi, q } => {
+                let (phi, q) = (*phi, *q);
+                for d in deltas.iter_mut() {
+                    let e: f64 = StandardNormal.sample(rng);
+                    let new_next = phi * next + q * e;
+                    *d = change(at, next, next, new_next);
+                    (at, next) = (next, new_next);
+                }
+            }
+            Kind::RandomWalk { q } => {
+                let q = *q;
+                for d in deltas.iter_mut() {
+                    let e: f64 = StandardNormal.sample(rng);
+                    let new_next = next + q * e;
+                    *d = change(at, next, next, new_next);
+                    (at, next) = (next, new_next);
+                }
+            }
+            Kind::AveragedGm {
+                phi,
+                k,
+                l11,
+                l21,
+                l22,
+                x,
+            } => {
+                let (phi, k, l11, l21, l22) = (*phi, *k, *l11, *l21, *l22);
+                let mut xs = *x;
+                for d in deltas.iter_mut() {
+                    let e: f64 = StandardNormal.sample(rng);
+                    let e2: f64 = StandardNormal.sample(rng);
+                    let y = k * xs + l21 * e + l22 * e2;
+                    xs = phi * xs + l11 * e;
+                    *d = change(at, next, next, y);
+                    (at, next) = (next, y);
+                }
+                *x = xs;
+            }
+        }
+        (self.at, self.next) = (at, next);
+    }
+
     fn slope(&self) -> f64 {
         // m is a power of two, so multiplying by 1/m is exact (same bits as dividing).
         (self.next - self.at) * self.inv_m
@@ -241,15 +295,23 @@ pub struct SlowAxis {
     terms: Vec<Term>,
     /// Sample index of the current position.
     index: u64,
-    /// Next sample index at which some term updates.
-    next_event: u64,
     /// Current total and its per-sample slope.
     total: f64,
     slope: f64,
+    /// Work space of [`SlowAxis::fill`]: per term, the slope changes of its updates in the
+    /// piece being filled, in time order.
+    deltas: Vec<Vec<f64>>,
+    /// Work space: per [`RESYNC`] instant of the piece, each term's (value, slope) there.
+    snaps: Vec<(f64, f64)>,
+    /// Work space: per term, how many of its recorded changes are applied.
+    used: Vec<usize>,
 }
 
 /// Samples between exact recomputations of a slow axis's total (a power of two).
 const RESYNC: u64 = 4096;
+
+/// Samples [`SlowAxis::fill`] handles at a time (bounds its work space).
+const FILL_PIECE: usize = 4096;
 
 /// Largest power of two not above `x` (≥ 1).
 fn pow2_floor(x: f64) -> u64 {
@@ -258,6 +320,12 @@ fn pow2_floor(x: f64) -> u64 {
     } else {
         1u64 << (x.log2().floor() as u32).min(40)
     }
+}
+
+/// The first multiple of `m` (a power of two) after `i`.
+#[inline]
+fn next_multiple(i: u64, m: u64) -> u64 {
+    (i | (m - 1)) + 1
 }
 
 impl SlowAxis {
@@ -361,12 +429,15 @@ impl SlowAxis {
             terms.push(t);
         }
         terms.sort_by_key(|t| t.m);
+        let deltas = vec![Vec::new(); terms.len()];
         let mut s = SlowAxis {
             terms,
             index: 0,
-            next_event: u64::MAX,
             total: 0.0,
             slope: 0.0,
+            deltas,
+            snaps: Vec::new(),
+            used: Vec::new(),
         };
         if s.is_active() {
             s.resync();
@@ -374,34 +445,15 @@ impl SlowAxis {
         s
     }
 
-    /// Handles the update instant `self.index`: the terms due are those whose interval m
-    /// divides the index — with m a power of two and the terms sorted by m, a prefix of
-    /// the list. A due term's value is unchanged at its own instant (the interpolation
-    /// reaches `next`), so only the slope changes. Every [`RESYNC`] samples (and at the
-    /// start) the total is recomputed exactly, so rounding cannot accumulate.
+    /// The exact total and slope at sample 0 (every term at its own update instant: the
+    /// values are the terms' `at`, the slope the sum of theirs).
     fn resync(&mut self) {
-        let i = self.index;
-        let exact = i & (RESYNC - 1) == 0;
-        for t in &mut self.terms {
-            if i & (t.m - 1) != 0 {
-                break;
-            }
-            if i > 0 {
-                let old = t.slope();
-                t.advance();
-                self.slope += t.slope() - old;
-            }
-        }
-        if exact {
-            self.total = self
-                .terms
-                .iter()
-                .map(|t| t.at + t.slope() * (i & (t.m - 1)) as f64)
-                .sum();
-            self.slope = self.terms.iter().map(Term::slope).sum();
-        }
-        let m0 = self.terms[0].m;
-        self.next_event = (i & !(m0 - 1)) + m0;
+        self.total = self
+            .terms
+            .iter()
+            .map(|t| t.at + t.slope() * (self.index & (t.m - 1)) as f64)
+            .sum();
+        self.slope = self.terms.iter().map(Term::slope).sum();
     }
 
     /// Whether the axis has any slow term.
@@ -410,6 +462,17 @@ impl SlowAxis {
     }
 
     /// Writes the next `out.len()` values (m/s²).
+    ///
+    /// The total moves by its slope every sample; at an update instant i the terms due
+    /// (those whose interval m divides i: with m a power of two and the terms sorted by m,
+    /// a prefix of the list) advance, and the slope changes by each one's change, in term
+    /// order (a due term's value is unchanged at its own instant: the interpolation reaches
+    /// `next`). Every [`RESYNC`] samples the total and slope are recomputed exactly from
+    /// the terms, so rounding cannot accumulate. The work is done a piece of [`FILL_PIECE`]
+    /// samples at a time, in two passes: each term's updates in the piece (its draws in one
+    /// loop, its own stream), then the samples, applying the recorded changes at each
+    /// instant — the same operations in the same order as one sample at a time, so the
+    /// same bits at any chunk size.
     #[inline]
     pub fn fill(&mut self, out: &mut [f64]) {
         if self.terms.is_empty() {
@@ -417,26 +480,113 @@ impl SlowAxis {
             self.index += out.len() as u64;
             return;
         }
-        // Runs between update instants: the next one is the earlier of the next term
-        // update and the next multiple of RESYNC (both strictly after `index`). The same
-        // additions in the same order as one sample at a time, so the same bits.
-        let mut rest = out;
-        while !rest.is_empty() {
-            let stop = self.next_event.min((self.index | (RESYNC - 1)) + 1);
-            let run = (stop - self.index).min(rest.len() as u64) as usize;
-            let (head, tail) = rest.split_at_mut(run);
-            let mut total = self.total;
-            for v in head {
-                *v = total;
-                total += self.slope;
-            }
-            self.total = total;
-            self.index += run as u64;
-            rest = tail;
-            if self.index == stop {
-                self.resync();
-            }
+        for piece in out.chunks_mut(FILL_PIECE) {
+            self.fill_piece(piece);
         }
+    }
+
+    fn fill_piece(&mut self, out: &mut [f64]) {
+        let start = self.index;
+        let end = start + out.len() as u64;
+        // Pass 1: every term's updates at its instants in (start, end], and its state at
+        // each RESYNC instant there.
+        let n_terms = self.terms.len();
+        self.snaps.clear();
+        let first_resync = next_multiple(start, RESYNC);
+        let resyncs = if first_resync > end {
+            0
+        } else {
+            ((end - first_resync) / RESYNC + 1) as usize
+        };
+        self.snaps.resize(resyncs * n_terms, (0.0, 0.0));
+        for (ti, (t, deltas)) in self.terms.iter_mut().zip(&mut self.deltas).enumerate() {
+            // Updates of this term in (start, end]: the multiples of m there.
+            let updates = (end / t.m - start / t.m) as usize;
+            deltas.resize(updates, 0.0);
+            if updates == 0 && resyncs == 0 {
+                continue;
+            }
+            let mut filled = 0;
+            let mut at = next_multiple(start, t.m);
+            for r in 0..resyncs {
+                let instant = first_resync + r as u64 * RESYNC;
+                if at <= instant {
+                    let count = ((instant - at) / t.m + 1) as usize;
+                    t.advance_recording(&mut deltas[filled..filled + count]);
+                    filled += count;
+                    at += count as u64 * t.m;
+                }
+                self.snaps[r * n_terms + ti] = (t.at, t.slope());
+            }
+            t.advance_recording(&mut deltas[filled..]);
+        }
+        // Pass 2: the samples, with the slope changes applied at each instant. Most
+        // instants are the first term's alone (not a multiple of the second term's m nor of
+        // RESYNC): those take one addition.
+        let m0 = self.terms[0].m;
+        let step = m0.min(RESYNC);
+        let lone = if m0 <= RESYNC {
+            self.terms.get(1).map_or(RESYNC, |t| t.m.min(RESYNC)) - 1
+        } else {
+            0
+        };
+        let used = &mut self.used;
+        used.clear();
+        used.resize(n_terms, 0);
+        let (mut total, mut slope) = (self.total, self.slope);
+        let step_len = step as usize;
+        let write = |out: &mut [f64], slope: f64, total: &mut f64| {
+            for v in out {
+                *v = *total;
+                *total += slope;
+            }
+        };
+        // The samples before the first instant.
+        let mut i = next_multiple(start, step);
+        let mut p = (i.min(end) - start) as usize;
+        write(&mut out[..p], slope, &mut total);
+        let mut resync = 0usize;
+        while i <= end {
+            if i & lone != 0 {
+                // A run of lone instants: i, i + step, … before the next multiple of the
+                // second term's m (or RESYNC), and not after the end.
+                let stop = next_multiple(i, lone + 1).min(end + 1);
+                let count = ((stop - i).div_ceil(step)) as usize;
+                for &d in &self.deltas[0][used[0]..used[0] + count] {
+                    slope += d;
+                    let q = (p + step_len).min(out.len());
+                    write(&mut out[p..q], slope, &mut total);
+                    p = q;
+                }
+                used[0] += count;
+                i += count as u64 * step;
+                continue;
+            }
+            for (ti, t) in self.terms.iter().enumerate() {
+                if i & (t.m - 1) != 0 {
+                    break;
+                }
+                slope += self.deltas[ti][used[ti]];
+                used[ti] += 1;
+            }
+            if i & (RESYNC - 1) == 0 {
+                let snaps = &self.snaps[resync * n_terms..(resync + 1) * n_terms];
+                total = snaps
+                    .iter()
+                    .zip(&self.terms)
+                    .map(|(&(at, sl), t)| at + sl * (i & (t.m - 1)) as f64)
+                    .sum();
+                slope = snaps.iter().map(|s| s.1).sum();
+                resync += 1;
+            }
+            let q = (p + step_len).min(out.len());
+            write(&mut out[p..q], slope, &mut total);
+            p = q;
+            i += step;
+        }
+        self.total = total;
+        self.slope = slope;
+        self.index = end;
     }
 }
 
@@ -550,6 +700,115 @@ mod tests {
             let got = adev(&y, m) / 1e-4;
             let se = 1.0 / (2.0 * 5.0 * n as f64 / (4.0 * m as f64)).sqrt();
             assert!((got - 1.0).abs() < 0.02 + 3.0 * se, "m {m}: {got}");
+        }
+    }
+
+    /// The former fill, one update instant at a time (each due term advanced by a call,
+    /// the slope changed as it goes): the reference the batched [`SlowAxis::fill`] must
+    /// match bit for bit.
+    fn fill_reference(ax: &mut SlowAxis, out: &mut [f64]) {
+        let step = ax.terms[0].m.min(RESYNC);
+        for v in out {
+            *v = ax.total;
+            ax.total += ax.slope;
+            ax.index += 1;
+            let i = ax.index;
+            if i % step != 0 {
+                continue;
+            }
+            for t in &mut ax.terms {
+                if i & (t.m - 1) != 0 {
+                    break;
+                }
+                let old = t.slope();
+                t.advance();
+                ax.slope += t.slope() - old;
+            }
+            if i & (RESYNC - 1) == 0 {
+                ax.total = ax
+                    .terms
+                    .iter()
+                    .map(|t| t.at + t.slope() * (i & (t.m - 1)) as f64)
+                    .sum();
+                ax.slope = ax.terms.iter().map(Term::slope).sum();
+            }
+        }
+    }
+
+    #[test]
+    fn batched_fill_is_the_one_instant_at_a_time_fill_bit_for_bit() {
+        // Rates where the fastest term updates every 4 samples (1 kHz), every sample with
+        // averaged terms (1 Hz), and only every 2¹⁶ samples, beyond RESYNC (a lone slow
+        // Gauss–Markov term at 1 kHz), and a lone random walk updated every few samples;
+        // pieces of 1, odd and longer than FILL_PIECE.
+        let cases = [
+            (
+                SlowNoise {
+                    instability_floor_mps2: 4e-4,
+                    instability_band_s: (1.0, 1000.0),
+                    gauss_markov: (0.0, 0.0),
+                    random_walk_mps2_rthz: 3e-5,
+                },
+                1e-3,
+            ),
+            (
+                SlowNoise {
+                    instability_floor_mps2: 1e-3,
+                    instability_band_s: (0.1, 100.0),
+                    gauss_markov: (1e-3, 5.0),
+                    random_walk_mps2_rthz: 1e-4,
+                },
+                1.0,
+            ),
+            (
+                SlowNoise {
+                    instability_floor_mps2: 0.0,
+                    instability_band_s: (1.0, 1000.0),
+                    gauss_markov: (1e-3, 2000.0),
+                    random_walk_mps2_rthz: 0.0,
+                },
+                1e-3,
+            ),
+            (
+                SlowNoise {
+                    instability_floor_mps2: 0.0,
+                    instability_band_s: (1.0, 1000.0),
+                    gauss_markov: (0.0, 0.0),
+                    random_walk_mps2_rthz: 1e-2,
+                },
+                1e-3,
+            ),
+        ];
+        for (c, (noise, dt)) in cases.iter().enumerate() {
+            let fresh = SlowAxis::new(noise, 5, 1, c % 3, *dt, 1e-4);
+            let n = 3 * FILL_PIECE + 2 * RESYNC as usize + 77;
+            let mut reference = fresh.clone();
+            let mut want = vec![0.0; n];
+            fill_reference(&mut reference, &mut want);
+            for pieces in [vec![n], vec![1; 5000], vec![3, 4093, 1, 4097, 13000]] {
+                let mut ax = fresh.clone();
+                let mut got = Vec::new();
+                let mut left = n;
+                for len in pieces.iter().cycle() {
+                    if left == 0 {
+                        break;
+                    }
+                    let len = (*len).min(left);
+                    let mut buf = vec![0.0; len];
+                    ax.fill(&mut buf);
+                    got.extend(buf);
+                    left -= len;
+                }
+                let same = want
+                    .iter()
+                    .zip(&got)
+                    .all(|(a, b)| a.to_bits() == b.to_bits());
+                assert!(
+                    same,
+                    "case {c}, pieces {:?}",
+                    &pieces[..pieces.len().min(5)]
+                );
+            }
         }
     }
 

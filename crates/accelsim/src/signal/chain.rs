@@ -31,6 +31,7 @@ use std::fmt;
 
 use crate::model::decode::Adc;
 use crate::model::params::{AnalogParams, Params};
+use crate::signal::wide::twin;
 use crate::spec::units::STANDARD_GRAVITY_MPS2;
 
 /// Lowest temperature a profile may hold, °C (absolute zero).
@@ -106,9 +107,16 @@ impl Temperature {
         }
     }
 
-    /// Writes T(t) − `t0_c` for t = (`first` + k)·`dt_s`, k = 0 … out.len() − 1: the values
-    /// of [`Temperature::at`] (to rounding), with the profile's match taken once per call.
-    pub fn fill_delta(&self, first: u64, dt_s: f64, t0_c: f64, out: &mut [f64]) {
+    twin! {
+        /// Writes T(t) − `t0_c` for t = (`first` + k)·`dt_s`, k = 0 … out.len() − 1: the
+        /// values of [`Temperature::at`] (to rounding), with the profile's match taken once
+        /// per call.
+        pub fn fill_delta / fill_delta_avx2 / fill_delta_as_built
+            (&self, first: u64, dt_s: f64, t0_c: f64, out: &mut [f64])
+    }
+
+    #[inline(always)]
+    fn fill_delta_as_built(&self, first: u64, dt_s: f64, t0_c: f64, out: &mut [f64]) {
         let time = |k: usize| (first + k as u64) as f64 * dt_s;
         match self {
             Temperature::Constant(c) => out.fill(c - t0_c),
@@ -384,20 +392,25 @@ impl OutputStage {
         }
     }
 
-    /// Converts every sample of `samples` in place, the same values as [`OutputStage::convert`]
-    /// per value (bit for bit), with the stage's `match` taken once per call rather than
-    /// once per value, and axis by axis so each loop is a straight run of arithmetic.
-    pub fn convert_block(&self, samples: &mut [[f64; 3]]) {
+    twin! {
+        /// Converts every sample of `samples` in place, the same values as
+        /// [`OutputStage::convert`] per value (bit for bit), with the stage's `match` taken
+        /// once per call rather than once per value, four samples at a time.
+        pub fn convert_block / convert_block_avx2 / convert_block_as_built
+            (&self, samples: &mut [[f64; 3]])
+    }
+
+    #[inline(always)]
+    fn convert_block_as_built(&self, samples: &mut [[f64; 3]]) {
         match self.stage {
             Stage::Acceleration => {}
             Stage::Volts { .. } => {
                 let (lo, hi) = self.swing.unwrap_or((f64::NEG_INFINITY, f64::INFINITY));
-                let clip = self.swing.is_some();
-                for s in samples.iter_mut() {
-                    for (i, v) in s.iter_mut().enumerate() {
-                        let u = self.zero_v[i] + self.sens_v[i] * *v;
-                        *v = if clip { clamp_fast(u, lo, hi) } else { u };
-                    }
+                let (zero, sens) = (by_position(self.zero_v), by_position(self.sens_v));
+                if self.swing.is_some() {
+                    by_fours(samples, |v, i| clamp_fast(zero[i] + sens[i] * v, lo, hi));
+                } else {
+                    by_fours(samples, |v, i| zero[i] + sens[i] * v);
                 }
             }
             Stage::Counts { .. } => {
@@ -407,12 +420,11 @@ impl OutputStage {
                 // With a swing whose ends give 0 < V·counts/V < 2⁵¹, every product is in
                 // the range of `round_half_away_positive` (straight-line arithmetic).
                 if clip && lo * cpv > 0.0 && hi * cpv < 2_251_799_813_685_248.0 {
-                    for s in samples.iter_mut() {
-                        for (i, v) in s.iter_mut().enumerate() {
-                            let u = clamp_fast(self.zero_v[i] + self.sens_v[i] * *v, lo, hi);
-                            *v = clamp_fast(round_half_away_positive(u * cpv), 0.0, max);
-                        }
-                    }
+                    let (zero, sens) = (by_position(self.zero_v), by_position(self.sens_v));
+                    by_fours(samples, |v, i| {
+                        let u = clamp_fast(zero[i] + sens[i] * v, lo, hi);
+                        clamp_fast(round_half_away_positive(u * cpv), 0.0, max)
+                    });
                     return;
                 }
                 for s in samples.iter_mut() {
@@ -440,6 +452,38 @@ impl OutputStage {
         match self.swing {
             Some((lo, hi)) => v.clamp(lo, hi),
             None => v,
+        }
+    }
+}
+
+/// A per-axis constant laid out for [`by_fours`]: position j of four samples' twelve
+/// values is axis j mod 3.
+#[inline(always)]
+fn by_position(c: [f64; 3]) -> [f64; 12] {
+    std::array::from_fn(|j| c[j % 3])
+}
+
+/// Applies `f(value, position)` to every value of `samples`, four samples (twelve values)
+/// at a time; the position j (0 … 11) indexes constants laid out by [`by_position`], so the
+/// compiler can keep them in vector registers; the rest one by one (position = axis). The
+/// same call on every value, so the same bits as a plain loop.
+#[inline(always)]
+fn by_fours(samples: &mut [[f64; 3]], f: impl Fn(f64, usize) -> f64) {
+    let mut groups = samples.chunks_exact_mut(4);
+    for g in &mut groups {
+        let flat: &mut [f64; 12] = g.as_flattened_mut().try_into().expect("4 × 3 values");
+        // Three runs of four positions: each a vector of four on AVX2.
+        for q in 0..3 {
+            let mut v: [f64; 4] = flat[4 * q..4 * q + 4].try_into().expect("4 values");
+            for (k, x) in v.iter_mut().enumerate() {
+                *x = f(*x, 4 * q + k);
+            }
+            flat[4 * q..4 * q + 4].copy_from_slice(&v);
+        }
+    }
+    for s in groups.into_remainder() {
+        for (i, v) in s.iter_mut().enumerate() {
+            *v = f(*v, i);
         }
     }
 }
@@ -673,9 +717,13 @@ mod tests {
                 .iter()
                 .map(|s| [0, 1, 2].map(|i| stage.convert(i, s[i])))
                 .collect();
+            // Both paths: AVX2 where this CPU has it, and the baseline build.
+            let mut baseline = block.clone();
+            crate::signal::wide::baseline(|| stage.convert_block(&mut baseline));
             stage.convert_block(&mut block);
-            for (a, b) in block.iter().zip(&want) {
+            for ((a, b), c) in block.iter().zip(&want).zip(&baseline) {
                 assert_eq!(a.map(f64::to_bits), b.map(f64::to_bits), "{what}");
+                assert_eq!(c.map(f64::to_bits), b.map(f64::to_bits), "{what}, baseline");
             }
         };
         for st in stages {

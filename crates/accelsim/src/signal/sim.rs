@@ -23,6 +23,7 @@ use crate::signal::chain::{clamp_fast, Filter, Temperature};
 use crate::signal::draws::{Ahead, Producer, RandomSource, Randoms};
 use crate::signal::lowpass::LowPass;
 use crate::signal::noise::{turn_on_bias, SlowAxis, SlowNoise};
+use crate::signal::wide::twin;
 use crate::stream::{stream, Process};
 use crate::world::scenario::Scenario;
 
@@ -637,8 +638,16 @@ impl FullChain {
         }
     }
 
-    /// Step 2 of a block: the sensor equation per axis, `sx` (slow noise) → model output.
-    fn block_model(&self, k: &BlockConstants, b: &mut BlockBuffers, m: usize) {
+    twin! {
+        /// Step 2 of a block: the sensor equation per axis, `sx` (slow noise) → model
+        /// output; four samples per instruction where the CPU has AVX2 (the same bits:
+        /// [`crate::signal::wide`]).
+        fn block_model / block_model_avx2 / block_model_as_built
+            (&self, k: &BlockConstants, b: &mut BlockBuffers, m: usize)
+    }
+
+    #[inline(always)]
+    fn block_model_as_built(&self, k: &BlockConstants, b: &mut BlockBuffers, m: usize) {
         if k.form == ModelForm::General {
             for i in 0..3 {
                 general_axis(
@@ -1036,6 +1045,26 @@ mod tests {
             assert!(ahead.draw_ahead(3, work));
             assert!(bits(&collect(ahead, 33_000)) == want, "{work:?}");
         }
+    }
+
+    #[test]
+    fn the_avx2_path_gives_the_baseline_bits() {
+        // The full chain under a temperature ramp (ΔT varies sample by sample), in line,
+        // computed with the AVX2 copies of the vector loops (where this CPU has AVX2) and
+        // with the baseline build.
+        if !crate::signal::wide::has_avx2() {
+            eprintln!("this CPU has no AVX2: both runs take the baseline path");
+        }
+        let wide = bits(&collect(full_run(20.0, 3, 10.0, false, None), 1000));
+        let base = crate::signal::wide::baseline(|| {
+            bits(&collect(full_run(20.0, 3, 10.0, false, None), 1000))
+        });
+        assert_eq!(wide.len(), 20_000);
+        assert!(crate::signal::wide::baseline(
+            || !crate::signal::wide::avx2()
+        ));
+        assert_eq!(crate::signal::wide::avx2(), crate::signal::wide::has_avx2());
+        assert!(wide == base);
     }
 
     #[test]

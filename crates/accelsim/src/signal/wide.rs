@@ -1,0 +1,85 @@
+//! Running a loop compiled for the CPU's wider vector instructions where it has them.
+//!
+//! The crate is built for the baseline x86-64 (SSE2: two `f64` per instruction). Where the
+//! processor has AVX2 (four), [`with_avx2`] runs the same code compiled for it. It enables
+//! AVX2 only — not FMA — and Rust never fuses or reorders floating-point operations on its
+//! own, so every operation is the same IEEE 754 operation on the same operands: **the bits
+//! do not depend on the path** (the tests compare the two paths where the CPU has both).
+
+/// Whether to take the AVX2 path: the CPU has it (checked once; a load afterwards).
+#[inline(always)]
+pub(crate) fn avx2() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2") && !forced_baseline()
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// Defines `$avx2`, a copy of the method `$body` compiled with AVX2 enabled, and makes
+/// `$name` call it where the CPU has AVX2, else `$body` as built. `$body` must be
+/// `#[inline(always)]` so that its code is compiled into the copy.
+macro_rules! twin {
+    ($(#[$m:meta])* $vis:vis fn $name:ident / $avx2:ident / $body:ident
+        (&$self_:ident $(, $arg:ident: $ty:ty)*)) => {
+        $(#[$m])*
+        $vis fn $name(&$self_ $(, $arg: $ty)*) {
+            #[cfg(target_arch = "x86_64")]
+            if $crate::signal::wide::avx2() {
+                // SAFETY: the CPU has AVX2 (`wide::avx2`).
+                return unsafe { $self_.$avx2($($arg),*) };
+            }
+            $self_.$body($($arg),*)
+        }
+
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2")]
+        unsafe fn $avx2(&$self_ $(, $arg: $ty)*) {
+            $self_.$body($($arg),*)
+        }
+    };
+}
+pub(crate) use twin;
+
+#[cfg(test)]
+thread_local! {
+    static BASELINE: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Tests only: run `f` with the baseline path on this thread, so the two paths can be
+/// compared.
+#[cfg(test)]
+pub(crate) fn baseline<R>(f: impl FnOnce() -> R) -> R {
+    BASELINE.with(|b| b.set(true));
+    let r = f();
+    BASELINE.with(|b| b.set(false));
+    r
+}
+
+#[cfg(test)]
+#[inline(always)]
+fn forced_baseline() -> bool {
+    BASELINE.with(|b| b.get())
+}
+
+#[cfg(not(test))]
+#[inline(always)]
+fn forced_baseline() -> bool {
+    false
+}
+
+/// Whether this CPU takes the AVX2 path.
+#[cfg(test)]
+pub(crate) fn has_avx2() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}

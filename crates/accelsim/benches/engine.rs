@@ -12,6 +12,7 @@ use std::time::Duration;
 use accelsim::model::decode::Adc;
 use accelsim::model::equations::ModelForm;
 use accelsim::signal::chain::{OutputStage, Stage, Temperature};
+use accelsim::signal::noise::SlowAxis;
 use accelsim::spec::catalog;
 use accelsim::world::motion::{Motion, Segment};
 
@@ -220,6 +221,42 @@ fn engine(c: &mut Criterion) {
     let sigma = black_box([2.0e-2, 2.0e-2, 2.5e-2]);
     let [mut r0, mut r1, mut r2]: [StreamRng; 3] =
         [0, 1, 2].map(|axis| stream(0, 0, axis, Process::WhiteNoise));
+    // Baseline of the full chain: every random number it draws, 3 white-noise normals per
+    // sample and the slow terms' (bias instability and random walk of the full chain above,
+    // `SlowAxis::draws_per_sample` per axis: 0.357 at 1 kHz), the slow ones from a stream
+    // of their own per axis, as the chain draws them.
+    let slow_draws: usize = {
+        let spec = catalog::get("ADXL335")
+            .expect("parses")
+            .expect("in catalog");
+        let mut params = derive(&spec, Convention::Datasheet);
+        let n = &mut params.slow_noise[0];
+        n.instability_floor_mps2 = 40e-6 * 9.80665;
+        n.instability_band_s = (1.0, 1000.0);
+        n.random_walk_mps2_rthz = 3e-6 * 9.80665;
+        let axis = SlowAxis::new(n, 0, 0, 0, 1.0 / RATE_HZ, 2.0e-2 * 2.0e-2);
+        (axis.draws_per_sample() * CHUNK as f64).round() as usize
+    };
+    let mut slow: [StreamRng; 3] = [0, 1, 2].map(|axis| stream(0, 0, axis, Process::RandomWalk));
+    let mut slow_buf = vec![0.0f64; slow_draws];
+    g.bench_function("baseline_rng_full_chain_draws", |b| {
+        b.iter(|| {
+            for slot in black_box(&mut buf[..]).iter_mut() {
+                *slot = [
+                    sigma[0] * normal(&mut r0),
+                    sigma[1] * normal(&mut r1),
+                    sigma[2] * normal(&mut r2),
+                ];
+            }
+            for rng in slow.iter_mut() {
+                for v in black_box(&mut slow_buf[..]).iter_mut() {
+                    *v = normal(rng);
+                }
+            }
+            black_box(&buf);
+            black_box(&slow_buf);
+        })
+    });
     g.bench_function("baseline_rng_3normals", |b| {
         b.iter(|| {
             for slot in black_box(&mut buf[..]).iter_mut() {

@@ -456,6 +456,19 @@ impl SlowAxis {
         self.slope = self.terms.iter().map(Term::slope).sum();
     }
 
+    /// Standard normal draws per sample, on average: Σ over the terms of (draws per update)
+    /// / (samples per update) — one draw per update, two for a term averaged over the
+    /// sample interval. What the slow noise costs in random numbers.
+    pub fn draws_per_sample(&self) -> f64 {
+        self.terms
+            .iter()
+            .map(|t| match t.kind {
+                Kind::AveragedGm { .. } => 2.0 * t.inv_m,
+                _ => t.inv_m,
+            })
+            .sum()
+    }
+
     /// Whether the axis has any slow term.
     pub fn is_active(&self) -> bool {
         !self.terms.is_empty()

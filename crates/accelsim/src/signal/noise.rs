@@ -322,6 +322,37 @@ fn pow2_floor(x: f64) -> u64 {
     }
 }
 
+/// A run of lone update instants `N` samples apart (see [`SlowAxis::fill`]): at each the
+/// slope moves by the next of `deltas`, then the next `N` samples (fewer at the end of
+/// `out`) are written from `p` on, each the running total, which then moves by the slope.
+#[inline(always)]
+fn lone_run<const N: usize>(
+    out: &mut [f64],
+    deltas: &[f64],
+    (p, slope, total): (&mut usize, &mut f64, &mut f64),
+) {
+    for &d in deltas {
+        *slope += d;
+        match out.get_mut(*p..*p + N) {
+            Some(w) => {
+                let w: &mut [f64; N] = w.try_into().expect("N values");
+                for v in w {
+                    *v = *total;
+                    *total += *slope;
+                }
+                *p += N;
+            }
+            None => {
+                for v in &mut out[*p..] {
+                    *v = *total;
+                    *total += *slope;
+                }
+                *p = out.len();
+            }
+        }
+    }
+}
+
 /// The first multiple of `m` (a power of two) after `i`.
 #[inline]
 fn next_multiple(i: u64, m: u64) -> u64 {
@@ -565,11 +596,22 @@ impl SlowAxis {
                 // second term's m (or RESYNC), and not after the end.
                 let stop = next_multiple(i, lone + 1).min(end + 1);
                 let count = ((stop - i).div_ceil(step)) as usize;
-                for &d in &self.deltas[0][used[0]..used[0] + count] {
-                    slope += d;
-                    let q = (p + step_len).min(out.len());
-                    write(&mut out[p..q], slope, &mut total);
-                    p = q;
+                let d = &self.deltas[0][used[0]..used[0] + count];
+                let state = (&mut p, &mut slope, &mut total);
+                // The usual step lengths as straight-line code.
+                match step_len {
+                    1 => lone_run::<1>(out, d, state),
+                    2 => lone_run::<2>(out, d, state),
+                    4 => lone_run::<4>(out, d, state),
+                    8 => lone_run::<8>(out, d, state),
+                    _ => {
+                        for &d in d {
+                            slope += d;
+                            let q = (p + step_len).min(out.len());
+                            write(&mut out[p..q], slope, &mut total);
+                            p = q;
+                        }
+                    }
                 }
                 used[0] += count;
                 i += count as u64 * step;
@@ -752,8 +794,8 @@ mod tests {
     fn batched_fill_is_the_one_instant_at_a_time_fill_bit_for_bit() {
         // Rates where the fastest term updates every 4 samples (1 kHz), every sample with
         // averaged terms (1 Hz), and only every 2¹⁶ samples, beyond RESYNC (a lone slow
-        // Gauss–Markov term at 1 kHz), and a lone random walk updated every few samples;
-        // pieces of 1, odd and longer than FILL_PIECE.
+        // Gauss–Markov term at 1 kHz), and a random walk updated every few samples, alone
+        // or beside another term; pieces of 1, odd and longer than FILL_PIECE.
         let cases = [
             (
                 SlowNoise {
@@ -792,8 +834,25 @@ mod tests {
                 1e-3,
             ),
         ];
+        // A random walk updated every 1, 2 and 8 samples beside a slow Gauss–Markov term
+        // (m = ⌊0.063 / K⌋ rounded down to a power of two here).
+        let walks = [0.05, 0.025, 0.007].map(|k| {
+            (
+                SlowNoise {
+                    instability_floor_mps2: 0.0,
+                    instability_band_s: (1.0, 1000.0),
+                    gauss_markov: (1e-3, 50.0),
+                    random_walk_mps2_rthz: k,
+                },
+                1e-3,
+            )
+        });
+        let cases: Vec<_> = cases.into_iter().chain(walks).collect();
         for (c, (noise, dt)) in cases.iter().enumerate() {
             let fresh = SlowAxis::new(noise, 5, 1, c % 3, *dt, 1e-4);
+            if c >= 4 {
+                assert_eq!(fresh.terms[0].m, [1, 2, 8][c - 4], "case {c}");
+            }
             let n = 3 * FILL_PIECE + 2 * RESYNC as usize + 77;
             let mut reference = fresh.clone();
             let mut want = vec![0.0; n];

@@ -237,8 +237,14 @@ impl Term {
         let inv_m = self.inv_m;
         let (mut at, mut next) = (self.at, self.next);
         let rng = &mut self.rng;
-        let change = |at: f64, next: f64, new_at: f64, new_next: f64| {
-            (new_next - new_at) * inv_m - (next - at) * inv_m
+        // The slope before each update is the one after the previous: carried, not
+        // recomputed (the same value, the same bits).
+        let mut slope = (next - at) * inv_m;
+        let mut change = |next: f64, new_next: f64| {
+            let new = (new_next - next) * inv_m;
+            let d = new - slope;
+            slope = new;
+            d
         };
         match &mut self.kind {
             Kind::GaussMarkov { phi, q } => {
@@ -246,7 +252,7 @@ impl Term {
                 for d in deltas.iter_mut() {
                     let e: f64 = StandardNormal.sample(rng);
                     let new_next = phi * next + q * e;
-                    *d = change(at, next, next, new_next);
+                    *d = change(next, new_next);
                     (at, next) = (next, new_next);
                 }
             }
@@ -255,7 +261,7 @@ impl Term {
                 for d in deltas.iter_mut() {
                     let e: f64 = StandardNormal.sample(rng);
                     let new_next = next + q * e;
-                    *d = change(at, next, next, new_next);
+                    *d = change(next, new_next);
                     (at, next) = (next, new_next);
                 }
             }
@@ -274,7 +280,7 @@ impl Term {
                     let e2: f64 = StandardNormal.sample(rng);
                     let y = k * xs + l21 * e + l22 * e2;
                     xs = phi * xs + l11 * e;
-                    *d = change(at, next, next, y);
+                    *d = change(next, y);
                     (at, next) = (next, y);
                 }
                 *x = xs;

@@ -28,6 +28,8 @@ pub(crate) struct RandomSource {
     /// Normal draws per sample of a low-pass axis (0: the axis takes one draw per sample
     /// into `eps`).
     lp_draws: [usize; 3],
+    /// The axes whose white-noise stream this source draws (all, unless [`RandomSource::split`]).
+    white: [bool; 3],
 }
 
 impl RandomSource {
@@ -40,7 +42,46 @@ impl RandomSource {
             rngs,
             slow: slow.map(Box::new),
             lp_draws,
+            white: [true; 3],
         }
+    }
+
+    /// Splits the source in two that together draw what it draws, each stream from
+    /// exactly one of them: the first draws the slow noise and the white noise of the axes
+    /// in `first`, the second the white noise of the others. Each stream is consumed in the
+    /// same order as before, so the draws are the same numbers.
+    pub(crate) fn split(self, first: [bool; 3]) -> (RandomSource, RandomSource) {
+        let second = RandomSource {
+            rngs: self.rngs.clone(),
+            slow: None,
+            lp_draws: self.lp_draws,
+            white: [0, 1, 2].map(|i| self.white[i] && !first[i]),
+        };
+        let first = RandomSource {
+            white: [0, 1, 2].map(|i| self.white[i] && first[i]),
+            ..self
+        };
+        (first, second)
+    }
+
+    /// The axes whose white-noise stream this source draws.
+    pub(crate) fn white_axes(&self) -> [bool; 3] {
+        self.white
+    }
+
+    /// What drawing costs per sample on each axis's white-noise stream and on the slow
+    /// noise, in instructions (callgrind, an x86-64 build of 2026-12-21: ≈ 42 per normal
+    /// drawn and stored, ≈ 15 per sample for an axis's slow-noise interpolation and ≈ 60
+    /// per slow-term update). A guide for dividing the work between threads, nothing more.
+    pub(crate) fn costs(&self) -> ([f64; 3], f64) {
+        let white = [0, 1, 2].map(|i| 42.0 * self.lp_draws[i].max(1) as f64);
+        let slow = self.slow.as_ref().map_or(0.0, |axes| {
+            axes.iter()
+                .filter(|a| a.is_active())
+                .map(|a| 15.0 + 60.0 * a.draws_per_sample())
+                .sum()
+        });
+        (white, slow)
     }
 
     /// Normal draws per sample of each axis's low-pass filter (0: none).
@@ -48,9 +89,10 @@ impl RandomSource {
         self.lp_draws
     }
 
-    /// The next `m` samples' random inputs: per axis `m` standard normals into `eps[i]`
-    /// (zeros on a low-pass axis, whose `m·d` draws go to `lp[i]`), and, when the run has
-    /// slow noise, `m` slow-noise values into `sx[i]`. Slices are at least `m` long.
+    /// The next `m` samples' random inputs: per axis it draws, `m` standard normals into
+    /// `eps[i]` (zeros on a low-pass axis, whose `m·d` draws go to `lp[i]`), and, when it
+    /// has the slow noise, `m` slow-noise values into `sx[i]`; the other axes' slices are
+    /// left as they are. Slices are at least `m` long.
     pub(crate) fn draw(
         &mut self,
         eps: [&mut [f64]; 3],
@@ -59,6 +101,9 @@ impl RandomSource {
         m: usize,
     ) {
         for (i, (rng, buf)) in self.rngs.iter_mut().zip(eps).enumerate() {
+            if !self.white[i] {
+                continue;
+            }
             match self.lp_draws[i] {
                 0 => {
                     for v in &mut buf[..m] {
@@ -124,18 +169,24 @@ pub(crate) struct Ahead {
     lp_draws: [usize; 3],
     slow: bool,
     modelled: bool,
+    /// The axes whose white noise the thread draws.
+    white: [bool; 3],
+    /// The rest of the white noise, drawn by the consumer in line.
+    local: Option<Box<RandomSource>>,
 }
 
 impl Ahead {
     /// Starts a thread that runs `produce` over the next `total` samples, a chunk of
     /// [`AHEAD_CHUNK`] at a time, ahead of the consumer; `lp_draws` as
     /// [`RandomSource::lp_draws`], `sx` whether `produce` fills `sx`, `modelled` whether it
-    /// puts the model output there (not the slow noise).
+    /// puts the model output there (not the slow noise); `local`, when given, draws in line
+    /// the white noise of the axes `produce` leaves out.
     pub(crate) fn start(
         total: u64,
         lp_draws: [usize; 3],
         sx: bool,
         modelled: bool,
+        local: Option<RandomSource>,
         mut produce: Producer,
     ) -> Ahead {
         let (full_tx, full) = sync_channel::<Chunk>(AHEAD_DEPTH);
@@ -167,6 +218,10 @@ impl Ahead {
                 }
             })
             .expect("the operating system refused a thread for the random draws");
+        let white = match &local {
+            Some(l) => l.white_axes().map(|x| !x),
+            None => [true; 3],
+        };
         Ahead {
             full: Mutex::new(full),
             empty,
@@ -175,6 +230,8 @@ impl Ahead {
             lp_draws,
             slow: sx,
             modelled,
+            white,
+            local: local.map(Box::new),
         }
     }
 }
@@ -213,15 +270,20 @@ impl Ahead {
             let n = (m - done).min(self.cur.len - self.at);
             let (a, b) = (self.at, self.at + n);
             for i in 0..3 {
-                eps[i][done..done + n].copy_from_slice(&self.cur.eps[i][a..b]);
+                if self.white[i] {
+                    eps[i][done..done + n].copy_from_slice(&self.cur.eps[i][a..b]);
+                    let d = self.lp_draws[i];
+                    lp[i][done * d..(done + n) * d].copy_from_slice(&self.cur.lp[i][a * d..b * d]);
+                }
                 if self.slow {
                     sx[i][done..done + n].copy_from_slice(&self.cur.sx[i][a..b]);
                 }
-                let d = self.lp_draws[i];
-                lp[i][done * d..(done + n) * d].copy_from_slice(&self.cur.lp[i][a * d..b * d]);
             }
             self.at = b;
             done += n;
+        }
+        if let Some(local) = self.local.as_mut() {
+            local.draw(eps, [&mut [], &mut [], &mut []], lp, m);
         }
     }
 }

@@ -225,7 +225,7 @@ impl<S: Scenario> Simulator<S> {
         if threads < 2 || self.next > 0 {
             return false;
         }
-        let Randoms::Inline(mut src) = std::mem::replace(&mut self.randoms, Randoms::Taken) else {
+        let Randoms::Inline(src) = std::mem::replace(&mut self.randoms, Randoms::Taken) else {
             unreachable!("a run that has not started draws in line")
         };
         let lp_draws = src.lp_draws();
@@ -233,11 +233,11 @@ impl<S: Scenario> Simulator<S> {
             (Some(st), AheadWork::Model) => {
                 let k = BlockConstants::new(st, &self.part, &self.config, &self.sigma, &self.mask);
                 let produce = modelled_inputs(st.clone(), k, self.scenario.clone(), src);
-                Ahead::start(self.total, lp_draws, true, true, produce)
+                Ahead::start(self.total, lp_draws, true, true, None, produce)
             }
             (full, _) => {
-                let produce: Producer = Box::new(move |e, s, l, m| src.draw(e, s, l, m));
-                Ahead::start(self.total, lp_draws, full.is_some(), false, produce)
+                let ahead = balanced_white_axes(&src, full.is_some());
+                noise_ahead(src, ahead, self.total, full.is_some())
             }
         };
         self.randoms = Randoms::Ahead(ahead);
@@ -809,6 +809,43 @@ fn modelled_inputs<S: Scenario + Send + 'static>(
     })
 }
 
+/// The drawing thread of [`AheadWork::Noise`] for a run of `total` samples: the slow noise
+/// and the white noise of the axes in `ahead`; the other axes' white noise is drawn in line
+/// by the consumer. `slow` whether the run has the slow-noise stage (the full chain).
+fn noise_ahead(src: RandomSource, ahead: [bool; 3], total: u64, slow: bool) -> Ahead {
+    let lp_draws = src.lp_draws();
+    let (mut src, local) = if ahead == [true; 3] {
+        (src, None)
+    } else {
+        let (a, l) = src.split(ahead);
+        (a, Some(l))
+    };
+    let produce: Producer = Box::new(move |e, s, l, m| src.draw(e, s, l, m));
+    Ahead::start(total, lp_draws, slow, false, local, produce)
+}
+
+/// With [`AheadWork::Noise`]: the axes whose white noise the drawing thread takes (beside
+/// all the slow noise), the first k axes with k chosen so that the two threads' shares of
+/// the work, by [`RandomSource::costs`] and an estimate of the rest of the chain on the
+/// calling thread (≈ 120 instructions per sample for the full chain, with its output
+/// written; ≈ 20 for the ideal sensor's), are as even as they can be. Only the division of
+/// the work depends on it, never the samples.
+fn balanced_white_axes(src: &RandomSource, full: bool) -> [bool; 3] {
+    let (white, slow) = src.costs();
+    let rest = if full { 120.0 } else { 20.0 };
+    let total: f64 = white.iter().sum();
+    let mut best = (f64::INFINITY, 3);
+    for k in (0..=3).rev() {
+        let ahead: f64 = slow + white[..k].iter().sum::<f64>();
+        let here = rest + total - white[..k].iter().sum::<f64>();
+        let worse = ahead.max(here);
+        if worse < best.0 {
+            best = (worse, k);
+        }
+    }
+    [0, 1, 2].map(|i| i < best.1)
+}
+
 /// Each axis's slow noise ([`SlowAxis`]; zero on absent axes and with the stage off).
 fn slow_axes(part: &Part, config: &SimConfig, sigma: &Vector3<f64>) -> [SlowAxis; 3] {
     let (ch, dt) = (config.chain, 1.0 / config.rate_hz);
@@ -1065,6 +1102,27 @@ mod tests {
         ));
         assert_eq!(crate::signal::wide::avx2(), crate::signal::wide::has_avx2());
         assert!(wide == base);
+    }
+
+    #[test]
+    fn every_division_of_the_white_noise_between_threads_gives_the_same_bits() {
+        // The drawing thread takes the slow noise and any subset of the axes' white noise
+        // (the consumer draws the rest in line): all eight subsets, with and without the
+        // 4-pole anti-alias filter (several draws per sample on its axes), chunks that
+        // straddle the thread's chunks.
+        for anti_alias in [false, true] {
+            let want = bits(&collect(long_full(70.0, anti_alias, None), 4096));
+            for mask in 0..8u8 {
+                let ahead = [0, 1, 2].map(|i| mask & (1 << i) != 0);
+                let mut s = long_full(70.0, anti_alias, None);
+                let Randoms::Inline(src) = std::mem::replace(&mut s.randoms, Randoms::Taken) else {
+                    unreachable!()
+                };
+                s.randoms = Randoms::Ahead(noise_ahead(src, ahead, s.total, true));
+                let got = bits(&collect(s, 40_000));
+                assert!(got == want, "anti-alias {anti_alias}, ahead {ahead:?}");
+            }
+        }
     }
 
     #[test]

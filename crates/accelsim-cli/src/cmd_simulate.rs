@@ -168,7 +168,8 @@ pub struct Args {
     #[arg(long)]
     force: bool,
     /// Threads (default: all cores). With 2 or more the random numbers are computed ahead on
-    /// a second thread (to a file, with the sensor equation, while a third writes; writing
+    /// a second thread (with slow noise, that and as much of the white noise as evens the
+    /// threads' work; to a file, with the sensor equation, while a third writes: writing
     /// waits on the kernel much of the time). The output is the same bytes at any count.
     #[arg(long)]
     threads: Option<usize>,

@@ -375,7 +375,6 @@ impl StillWindow {
     /// deviation about it (two passes over the window, the three axes together in each;
     /// every axis's sum in time order, as `Iterator::sum` adds).
     pub fn from_samples<S: Samples + ?Sized>(samples: &S, start: usize, end: usize) -> StillWindow {
-        let n = (end - start) as f64;
         // The neutral element `Iterator::sum` starts from (−0.0), so the sums are its bits.
         let zero: f64 = std::iter::empty::<f64>().sum();
         let mut total = [zero; 3];
@@ -384,27 +383,39 @@ impl StillWindow {
                 total[i] += a[i];
             }
         }
-        let mean = total.map(|t| t / n);
+        let mean = window_mean(total, start, end);
         let mut ss = [zero; 3];
         for a in samples.rows(start, end) {
             for i in 0..3 {
                 ss[i] += (a[i] - mean[i]).powi(2);
             }
         }
-        let sigma = ss.map(|ss| {
-            if end - start > 1 {
-                (ss / (n - 1.0)).sqrt()
-            } else {
-                0.0
-            }
-        });
         StillWindow {
             start,
             end,
             mean_mps2: mean,
-            sigma_mps2: sigma,
+            sigma_mps2: window_sigma(ss, start, end),
         }
     }
+}
+
+/// The mean of samples `start..end` from their sums per axis, m/s².
+fn window_mean(total: [f64; 3], start: usize, end: usize) -> [f64; 3] {
+    let n = (end - start) as f64;
+    total.map(|t| t / n)
+}
+
+/// The sample standard deviation of samples `start..end` from their sums of squared
+/// deviations per axis, m/s² (0 for one sample).
+fn window_sigma(ss: [f64; 3], start: usize, end: usize) -> [f64; 3] {
+    let n = (end - start) as f64;
+    ss.map(|ss| {
+        if end - start > 1 {
+            (ss / (n - 1.0)).sqrt()
+        } else {
+            0.0
+        }
+    })
 }
 
 /// What [`detect_still`] found.
@@ -456,18 +467,8 @@ fn finite_row(index: usize, a: &[f64; 3]) -> Result<(), CalibError> {
 /// Positions per block of the first pass's summary of v_k (see [`detect_still`]).
 const BLOCK: usize = 4096;
 
-/// Finds the still windows of a 3-axis record (rule in the module docs).
-///
-/// The moving variance is streamed twice over the record, holding only the last L + 1
-/// prefix sums: the first pass finds v_min (and each block of 4096 positions' least
-/// and largest v_k), the second marks the still positions, computing v_k again (the same
-/// operations on the same sums: the same bits) only in blocks that straddle the
-/// threshold. Memory: O(L + n/4096), not the n-long prefix sums and v_k.
-pub fn detect_still<S: Samples + ?Sized>(
-    samples: &S,
-    rate_hz: f64,
-    opts: &StillOptions,
-) -> Result<Detection, CalibError> {
+/// The window length L in samples, after the checks of [`detect_still`] (in its order).
+fn still_window(n: usize, rate_hz: f64, opts: &StillOptions) -> Result<usize, CalibError> {
     if !(rate_hz.is_finite() && rate_hz > 0.0) {
         return Err(CalibError::Rate(rate_hz));
     }
@@ -477,7 +478,6 @@ pub fn detect_still<S: Samples + ?Sized>(
     if !(opts.min_length_s.is_finite() && opts.min_length_s >= 0.0) {
         return Err(CalibError::MinLength(opts.min_length_s));
     }
-    let n = samples.len();
     let lf = (opts.window_s * rate_hz).round();
     let l = if (0.0..1e15).contains(&lf) {
         lf as usize
@@ -492,46 +492,93 @@ pub fn detect_still<S: Samples + ?Sized>(
             record: n,
         });
     }
-    let lf = l as f64;
-    // Pass 1: every sample finite, v_min, and each block's range of v_k.
-    let mut quietest = f64::INFINITY;
-    let mut blocks: Vec<(f64, f64)> = Vec::with_capacity((n - l) / BLOCK + 1);
-    let mut var = vec![0.0; BLOCK];
-    window_sums(
-        samples,
-        l,
-        true,
-        |_| true,
-        |sums| {
-            let var = &mut var[..sums.len];
-            sums.variances(lf, var);
-            quietest = var.iter().copied().fold(quietest, f64::min);
-            blocks.push(var.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &v| {
-                (lo.min(v), hi.max(v))
-            }));
-        },
-    )?;
-    let threshold = opts.threshold_factor * quietest.max(VARIANCE_FLOOR);
-    let spans = still_spans(samples, l, threshold, &blocks)?;
+    Ok(l)
+}
+
+/// The still spans trimmed by `trim_s` at both ends, those at least `min_length_s` long
+/// (and [`MIN_WINDOW_SAMPLES`]) kept: the sample ranges of the windows.
+fn trimmed(
+    spans: Vec<(usize, usize)>,
+    rate_hz: f64,
+    opts: &StillOptions,
+) -> Result<Vec<(usize, usize)>, CalibError> {
     let trim_s = opts.trim_s.unwrap_or(0.25 * opts.window_s);
     if !(trim_s.is_finite() && trim_s >= 0.0) {
         return Err(CalibError::MinLength(trim_s));
     }
     let trim = (trim_s * rate_hz).round() as usize;
     let min_len = ((opts.min_length_s * rate_hz).round() as usize).max(MIN_WINDOW_SAMPLES);
-    let windows = spans
+    Ok(spans
         .into_iter()
         .filter_map(|(s, e)| {
             let (s, e) = (s + trim, e.saturating_sub(trim));
-            (e > s && e - s >= min_len).then(|| StillWindow::from_samples(samples, s, e))
+            (e > s && e - s >= min_len).then_some((s, e))
         })
+        .collect())
+}
+
+/// Finds the still windows of a 3-axis record (rule in the module docs).
+///
+/// The moving variance is streamed twice over the record, holding only the last L + 1
+/// prefix sums: the first pass finds v_min (and each block of 4096 positions' least
+/// and largest v_k), the second marks the still positions, computing v_k again (the same
+/// operations on the same sums: the same bits) only in blocks that straddle the
+/// threshold. Memory: O(L + n/4096), not the n-long prefix sums and v_k.
+pub fn detect_still<S: Samples + ?Sized>(
+    samples: &S,
+    rate_hz: f64,
+    opts: &StillOptions,
+) -> Result<Detection, CalibError> {
+    let n = samples.len();
+    let l = still_window(n, rate_hz, opts)?;
+    // Pass 1: every sample finite, v_min, and each block's range of v_k.
+    let mut first = FirstPass::new(n, l);
+    if let Some(c) = samples.rows(0, n).next() {
+        let mut stream = SumsStream::new(l, c, 0, ([0.0; 3], [0.0; 3]), true);
+        stream.push(samples.rows(0, n), true, None, |_| true, |s| first.visit(s))?;
+        stream.finish(|s| first.visit(s));
+    }
+    let threshold = opts.threshold_factor * first.quietest.max(VARIANCE_FLOOR);
+    let spans = still_spans(samples, l, threshold, &first.blocks)?;
+    let windows = trimmed(spans, rate_hz, opts)?
+        .into_iter()
+        .map(|(s, e)| StillWindow::from_samples(samples, s, e))
         .collect();
     Ok(Detection {
         windows,
         window_samples: l,
-        quietest_variance: quietest,
+        quietest_variance: first.quietest,
         threshold_variance: threshold,
     })
+}
+
+/// Pass 1 of the detection: v_min and each block's least and largest v_k.
+struct FirstPass {
+    lf: f64,
+    quietest: f64,
+    blocks: Vec<(f64, f64)>,
+    var: Vec<f64>,
+}
+
+impl FirstPass {
+    fn new(n: usize, l: usize) -> FirstPass {
+        FirstPass {
+            lf: l as f64,
+            quietest: f64::INFINITY,
+            blocks: Vec::with_capacity((n - l) / BLOCK + 1),
+            var: vec![0.0; BLOCK],
+        }
+    }
+
+    fn visit(&mut self, sums: &SumsBlock) {
+        let var = &mut self.var[..sums.len];
+        sums.variances(self.lf, var);
+        self.quietest = var.iter().copied().fold(self.quietest, f64::min);
+        self.blocks
+            .push(var.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &v| {
+                (lo.min(v), hi.max(v))
+            }));
+    }
 }
 
 /// The window sums of up to [`BLOCK`] consecutive positions `first …`, axis by axis (so
@@ -561,120 +608,494 @@ impl SumsBlock {
     }
 }
 
-/// Streams the window sums of every position p = 0 … n − L in order, a [`SumsBlock`] of
-/// [`BLOCK`] positions at a time (blocks start at multiples of [`BLOCK`]): with S1, S2 the
-/// prefix sums of (a − c) and (a − c)² (c the first sample, for precision),
-/// a = S1[p+L] − S1[p], b = S2[p+L] − S2[p]. Only the last L + 1 prefix sums are kept
-/// (a ring). `check`: refuse a non-finite sample (the first in time, then axis, order).
-/// `wanted(block)`: whether the sums of that block are used (if not, `visit` sees only
-/// its `first` and `len`).
-fn window_sums<S: Samples + ?Sized>(
-    samples: &S,
+/// Prefix sums (S1, S2) after some number of samples.
+type Prefix = ([f64; 3], [f64; 3]);
+
+/// The window sums of every position p = `from` … in order, a [`SumsBlock`] of [`BLOCK`]
+/// positions at a time (blocks start at multiples of [`BLOCK`]), as the samples from
+/// sample `from` on are pushed: with S1, S2 the prefix sums of (a − c) and (a − c)² (c
+/// the record's first sample, for precision), a = S1[p+L] − S1[p], b = S2[p+L] − S2[p].
+/// Only the last L + 1 prefix sums are kept (a ring). Started at `from` = 0 with zero
+/// sums, or again at a multiple of [`BLOCK`] with the prefix sums there (the same
+/// additions from there on: the same bits).
+struct SumsStream {
     l: usize,
-    check: bool,
-    wanted: impl Fn(usize) -> bool,
-    mut visit: impl FnMut(&SumsBlock),
-) -> Result<(), CalibError> {
-    let n = samples.len();
-    let Some(c) = samples.rows(0, n).next() else {
-        return Ok(());
-    };
-    let mut ring = vec![([0.0f64; 3], [0.0f64; 3]); l + 1];
-    let (mut s1, mut s2) = ([0.0f64; 3], [0.0f64; 3]);
-    let mut sums = SumsBlock {
-        first: 0,
-        len: 0,
-        a: std::array::from_fn(|_| vec![0.0; BLOCK]),
-        b: std::array::from_fn(|_| vec![0.0; BLOCK]),
-    };
-    // Ring slot of prefix j: j mod (L + 1).
-    let mut w = 0;
-    let mut store = wanted(0);
-    for (k, a) in samples.rows(0, n).enumerate() {
-        if check {
-            finite_row(k, &a)?;
-        }
-        for i in 0..3 {
-            let d = a[i] - c[i];
-            s1[i] += d;
-            s2[i] += d * d;
-        }
-        w = if w == l { 0 } else { w + 1 };
-        if k + 1 >= l {
-            // Prefix k + 1 − L sits in the slot after prefix k + 1's.
-            let (o1, o2) = ring[if w == l { 0 } else { w + 1 }];
-            let j = sums.len;
-            if store {
-                for i in 0..3 {
-                    sums.a[i][j] = s1[i] - o1[i];
-                    sums.b[i][j] = s2[i] - o2[i];
-                }
-            }
-            sums.len += 1;
-            if sums.len == BLOCK {
-                visit(&sums);
-                sums.first += BLOCK;
-                sums.len = 0;
-                store = wanted(sums.first / BLOCK);
-            }
-        }
-        ring[w] = (s1, s2);
-    }
-    if sums.len > 0 {
-        visit(&sums);
-    }
-    Ok(())
+    c: [f64; 3],
+    ring: Vec<Prefix>,
+    s: Prefix,
+    /// Ring slot of the last prefix j (after j samples): j mod (L + 1).
+    w: usize,
+    /// Index of the next sample.
+    k: usize,
+    from: usize,
+    sums: SumsBlock,
+    /// Whether the current block's sums are wanted.
+    store: bool,
 }
 
-/// Pass 2 of [`detect_still`]: the maximal runs of still positions (v_k ≤ `threshold`) as
-/// sample spans, merged when they overlap. A block whose least v_k is above the threshold
-/// has no still position, one whose largest is at most it is still throughout: v_k is
-/// computed again only in the other blocks.
+impl SumsStream {
+    fn new(l: usize, c: [f64; 3], from: usize, at: Prefix, store: bool) -> SumsStream {
+        let mut ring = vec![([0.0f64; 3], [0.0f64; 3]); l + 1];
+        let w = from % (l + 1);
+        ring[w] = at;
+        SumsStream {
+            l,
+            c,
+            ring,
+            s: at,
+            w,
+            k: from,
+            from,
+            sums: SumsBlock {
+                first: from,
+                len: 0,
+                a: std::array::from_fn(|_| vec![0.0; BLOCK]),
+                b: std::array::from_fn(|_| vec![0.0; BLOCK]),
+            },
+            store,
+        }
+    }
+
+    /// Pushes the next samples. `check`: refuse a non-finite sample (the first in time,
+    /// then axis, order). `checkpoints`: gets the prefix sums after every multiple of
+    /// [`BLOCK`] samples. `wanted(block)`: whether the sums of that block are used (if
+    /// not, `visit` sees only its `first` and `len`).
+    #[inline]
+    fn push(
+        &mut self,
+        rows: impl Iterator<Item = [f64; 3]>,
+        check: bool,
+        mut checkpoints: Option<&mut Vec<Prefix>>,
+        wanted: impl Fn(usize) -> bool,
+        mut visit: impl FnMut(&SumsBlock),
+    ) -> Result<(), CalibError> {
+        let (l, c) = (self.l, self.c);
+        let start = self.from + l;
+        let (mut s1, mut s2) = self.s;
+        let mut w = self.w;
+        let mut k = self.k;
+        let mut store = self.store;
+        let ring = &mut self.ring;
+        let sums = &mut self.sums;
+        for a in rows {
+            if check {
+                if let Err(e) = finite_row(k, &a) {
+                    (self.s, self.w, self.k, self.store) = ((s1, s2), w, k, store);
+                    return Err(e);
+                }
+            }
+            for i in 0..3 {
+                let d = a[i] - c[i];
+                s1[i] += d;
+                s2[i] += d * d;
+            }
+            w = if w == l { 0 } else { w + 1 };
+            if k + 1 >= start {
+                // Prefix k + 1 − L sits in the slot after prefix k + 1's.
+                let (o1, o2) = ring[if w == l { 0 } else { w + 1 }];
+                let j = sums.len;
+                if store {
+                    for i in 0..3 {
+                        sums.a[i][j] = s1[i] - o1[i];
+                        sums.b[i][j] = s2[i] - o2[i];
+                    }
+                }
+                sums.len += 1;
+                if sums.len == BLOCK {
+                    visit(sums);
+                    sums.first += BLOCK;
+                    sums.len = 0;
+                    store = wanted(sums.first / BLOCK);
+                }
+            }
+            ring[w] = (s1, s2);
+            k += 1;
+            if let Some(cp) = checkpoints.as_deref_mut() {
+                if k % BLOCK == 0 {
+                    cp.push((s1, s2));
+                }
+            }
+        }
+        (self.s, self.w, self.k, self.store) = ((s1, s2), w, k, store);
+        Ok(())
+    }
+
+    /// Visits the last, partial block.
+    fn finish(&mut self, mut visit: impl FnMut(&SumsBlock)) {
+        if self.sums.len > 0 {
+            visit(&self.sums);
+            self.sums.first += self.sums.len;
+            self.sums.len = 0;
+        }
+    }
+}
+
+/// Whether a block with this range of v_k is decided (needs no v_k computed again in pass
+/// 2): still throughout or nowhere.
+fn decided(threshold: f64, (lo, hi): (f64, f64)) -> bool {
+    hi <= threshold || lo > threshold
+}
+
+/// Pass 2 of the detection: the maximal runs of still positions (v_k ≤ `threshold`) as
+/// sample spans, merged when they overlap, built block by block in order. A block whose
+/// least v_k is above the threshold has no still position, one whose largest is at most
+/// it is still throughout: v_k is computed again only in the other blocks.
+struct Spans {
+    l: usize,
+    threshold: f64,
+    spans: Vec<(usize, usize)>,
+    /// The current run of still positions: first and last.
+    run: Option<(usize, usize)>,
+    var: Vec<f64>,
+}
+
+impl Spans {
+    fn new(l: usize, threshold: f64) -> Spans {
+        Spans {
+            l,
+            threshold,
+            spans: Vec::new(),
+            run: None,
+            var: vec![0.0; BLOCK],
+        }
+    }
+
+    fn close(&mut self) {
+        if let Some((first, last)) = self.run.take() {
+            let (s, e) = (first, last + self.l);
+            // Merge only overlapping spans: touching ones (a step between two poses, with
+            // the last still window ending and the next starting at the step) stay apart.
+            match self.spans.last_mut() {
+                Some(prev) if s < prev.1 => prev.1 = e,
+                _ => self.spans.push((s, e)),
+            }
+        }
+    }
+
+    /// The block of positions `first .. first + len` with v_k range `range`; `sums`, its
+    /// window sums, is used only if the block is not decided.
+    fn block(&mut self, first: usize, len: usize, (lo, hi): (f64, f64), sums: Option<&SumsBlock>) {
+        let threshold = self.threshold;
+        if hi <= threshold {
+            self.run = Some((self.run.map_or(first, |r| r.0), first + len - 1));
+        } else if lo > threshold {
+            self.close();
+        } else {
+            let mut var = std::mem::take(&mut self.var);
+            sums.expect("the sums of a block not decided")
+                .variances(self.l as f64, &mut var[..len]);
+            for (j, &v) in var[..len].iter().enumerate() {
+                if v <= threshold {
+                    self.run = Some((self.run.map_or(first + j, |r| r.0), first + j));
+                } else {
+                    self.close();
+                }
+            }
+            self.var = var;
+        }
+    }
+
+    fn finish(mut self) -> Vec<(usize, usize)> {
+        self.close();
+        self.spans
+    }
+}
+
+/// Pass 2 of [`detect_still`] (see [`Spans`]): the record streamed again, v_k's sums kept
+/// only for the blocks not decided.
 fn still_spans<S: Samples + ?Sized>(
     samples: &S,
     l: usize,
     threshold: f64,
     blocks: &[(f64, f64)],
 ) -> Result<Vec<(usize, usize)>, CalibError> {
-    let lf = l as f64;
-    let mut spans: Vec<(usize, usize)> = Vec::new();
-    // The current run of still positions: first and last.
-    let mut run: Option<(usize, usize)> = None;
-    let mut close = |run: &mut Option<(usize, usize)>| {
-        if let Some((first, last)) = run.take() {
-            let (s, e) = (first, last + l);
-            // Merge only overlapping spans: touching ones (a step between two poses, with
-            // the last still window ending and the next starting at the step) stay apart.
-            match spans.last_mut() {
-                Some(prev) if s < prev.1 => prev.1 = e,
-                _ => spans.push((s, e)),
+    let n = samples.len();
+    let Some(c) = samples.rows(0, n).next() else {
+        return Ok(Vec::new());
+    };
+    let wanted = |block: usize| blocks.get(block).is_some_and(|&b| !decided(threshold, b));
+    let mut stream = SumsStream::new(l, c, 0, ([0.0; 3], [0.0; 3]), wanted(0));
+    let mut builder = Spans::new(l, threshold);
+    let mut visit = |sums: &SumsBlock| {
+        builder.block(sums.first, sums.len, blocks[sums.first / BLOCK], Some(sums));
+    };
+    stream.push(samples.rows(0, n), false, None, wanted, &mut visit)?;
+    stream.finish(&mut visit);
+    Ok(builder.finish())
+}
+
+// ---------------------------------------------------------------------------------------
+// a record read again for each pass
+
+/// A 3-axis record read again from storage for each pass of [`detect_still_reread`] (and
+/// [`crate::analysis::calibrate_report::calibrate_reread`]) instead of held in memory: a
+/// recording too large to keep, e.g. 10⁸ samples, 2.4 GB as three `f64` columns.
+///
+/// The passes read the record in order: all of it (v_min, each block's range of v_k), the
+/// blocks of positions that straddle the threshold (each run of them once, with the
+/// L − 1 samples after it), then the still windows twice (their means, then the sums of
+/// squares about them). Memory: O(L + n/4096 + windows) besides the source's chunks.
+pub trait Reread {
+    /// Why a read failed (e.g. a bad value, or the file changed since the last pass).
+    type Error;
+    /// Samples in the record.
+    fn len(&self) -> usize;
+    /// No samples.
+    fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+    /// Reads samples `start..end` (m/s², `start < end ≤ len`) in time order, handing
+    /// them to `visit` in consecutive chunks of any lengths ≥ 1, each as three columns
+    /// x, y, z; every sample exactly once. The first read [`detect_still_reread`] makes is
+    /// the whole record (`0..len`): a source that checks its values as it reads them (as a
+    /// file reader does) may check them then, and a bad one fails that read, before any
+    /// error of the detection (as when the record is read into memory first).
+    fn read(
+        &mut self,
+        start: usize,
+        end: usize,
+        visit: &mut dyn FnMut(Columns<'_>),
+    ) -> Result<(), Self::Error>;
+}
+
+/// Why a calibration of a [`Reread`] record failed: reading it (`E`, the source's error,
+/// which comes first), or the detection or calibration (`C`).
+#[derive(Debug, Clone, PartialEq)]
+pub enum RereadError<E, C = CalibError> {
+    /// Reading the record failed.
+    Read(E),
+    /// The detection or calibration failed.
+    Calib(C),
+}
+
+impl<E: std::fmt::Display, C: std::fmt::Display> std::fmt::Display for RereadError<E, C> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            RereadError::Read(e) => e.fmt(f),
+            RereadError::Calib(e) => e.fmt(f),
+        }
+    }
+}
+
+impl<E: std::error::Error, C: std::error::Error> std::error::Error for RereadError<E, C> {}
+
+/// Reads `start..end` of `src`, checking that it delivers exactly those samples.
+fn read_all<R: Reread + ?Sized>(
+    src: &mut R,
+    start: usize,
+    end: usize,
+    visit: &mut dyn FnMut(Columns<'_>),
+) -> Result<(), R::Error> {
+    let mut got = 0;
+    src.read(start, end, &mut |cols| {
+        got += cols.len();
+        visit(cols)
+    })?;
+    assert_eq!(
+        got,
+        end - start,
+        "a Reread source delivers every sample it is asked for"
+    );
+    Ok(())
+}
+
+/// [`detect_still`] on a record read again for each pass ([`Reread`]): the same windows,
+/// v_min and threshold, bit for bit (the same operations on the same samples in the same
+/// order; the pass over the straddling blocks resumes the prefix sums from those the first
+/// pass noted at every 4096th sample). If a setting is invalid the record is still read
+/// once, so that the source's own errors come first.
+pub fn detect_still_reread<R: Reread + ?Sized>(
+    src: &mut R,
+    rate_hz: f64,
+    opts: &StillOptions,
+) -> Result<Detection, RereadError<R::Error>> {
+    let n = src.len();
+    let l = match still_window(n, rate_hz, opts) {
+        Ok(l) => l,
+        Err(e) => {
+            if n > 0 {
+                read_all(src, 0, n, &mut |_| {}).map_err(RereadError::Read)?;
             }
+            return Err(RereadError::Calib(e));
         }
     };
-    let mut var = vec![0.0; BLOCK];
-    let decided = |(lo, hi): (f64, f64)| hi <= threshold || lo > threshold;
-    let wanted = |block: usize| blocks.get(block).is_some_and(|&b| !decided(b));
-    window_sums(samples, l, false, wanted, |sums| {
-        let (first, len) = (sums.first, sums.len);
-        let (lo, hi) = blocks[first / BLOCK];
-        if hi <= threshold {
-            run = Some((run.map_or(first, |r| r.0), first + len - 1));
-        } else if lo > threshold {
-            close(&mut run);
-        } else {
-            let var = &mut var[..len];
-            sums.variances(lf, var);
-            for (j, &v) in var.iter().enumerate() {
-                if v <= threshold {
-                    run = Some((run.map_or(first + j, |r| r.0), first + j));
-                } else {
-                    close(&mut run);
-                }
+    // Pass 1: every sample finite, v_min, each block's range of v_k, and the prefix sums
+    // at every multiple of the block.
+    let mut first = FirstPass::new(n, l);
+    let mut checkpoints: Vec<Prefix> = Vec::with_capacity(n / BLOCK + 1);
+    checkpoints.push(([0.0; 3], [0.0; 3]));
+    let mut stream: Option<SumsStream> = None;
+    let mut bad: Option<CalibError> = None;
+    read_all(src, 0, n, &mut |cols| {
+        if bad.is_some() {
+            return;
+        }
+        let s = stream.get_or_insert_with(|| {
+            let c = cols.rows(0, 1).next().expect("a chunk has a sample");
+            SumsStream::new(l, c, 0, ([0.0; 3], [0.0; 3]), true)
+        });
+        let rows = cols.rows(0, cols.len());
+        if let Err(e) = s.push(
+            rows,
+            true,
+            Some(&mut checkpoints),
+            |_| true,
+            |b| first.visit(b),
+        ) {
+            bad = Some(e);
+        }
+    })
+    .map_err(RereadError::Read)?;
+    if let Some(e) = bad {
+        return Err(RereadError::Calib(e));
+    }
+    let mut stream = stream.expect("a record of at least one window");
+    stream.finish(|b| first.visit(b));
+    let c = stream.c;
+    drop(stream);
+    let threshold = opts.threshold_factor * first.quietest.max(VARIANCE_FLOOR);
+    // Pass 2, over the blocks that straddle the threshold only.
+    let spans = still_spans_reread(src, l, c, threshold, &first.blocks, &checkpoints)
+        .map_err(RereadError::Read)?;
+    drop(checkpoints);
+    let ranges = trimmed(spans, rate_hz, opts).map_err(RereadError::Calib)?;
+    // Passes 3 and 4: each window's mean, then its σ about the mean.
+    let windows = window_stats_reread(src, &ranges).map_err(RereadError::Read)?;
+    Ok(Detection {
+        windows,
+        window_samples: l,
+        quietest_variance: first.quietest,
+        threshold_variance: threshold,
+    })
+}
+
+/// Pass 2 of [`detect_still_reread`] (see [`Spans`]): decided blocks from their range of
+/// v_k alone; each run of blocks that are not (joined when at most L positions apart:
+/// reading through costs no more than starting again) read again from the prefix sums at
+/// its first position, with the L − 1 samples after it.
+fn still_spans_reread<R: Reread + ?Sized>(
+    src: &mut R,
+    l: usize,
+    c: [f64; 3],
+    threshold: f64,
+    blocks: &[(f64, f64)],
+    checkpoints: &[Prefix],
+) -> Result<Vec<(usize, usize)>, R::Error> {
+    let positions = src.len() - l + 1;
+    let mut builder = Spans::new(l, threshold);
+    let wanted = |block: usize| blocks.get(block).is_some_and(|&r| !decided(threshold, r));
+    let mut b = 0;
+    while b < blocks.len() {
+        let first = b * BLOCK;
+        if decided(threshold, blocks[b]) {
+            builder.block(first, BLOCK.min(positions - first), blocks[b], None);
+            b += 1;
+            continue;
+        }
+        let mut end = b + 1;
+        let mut next = end;
+        while next < blocks.len() && (next - end) * BLOCK <= l {
+            if !decided(threshold, blocks[next]) {
+                end = next + 1;
             }
+            next += 1;
+        }
+        let last = (end * BLOCK).min(positions);
+        let mut stream = SumsStream::new(l, c, first, checkpoints[b], true);
+        let mut visit =
+            |s: &SumsBlock| builder.block(s.first, s.len, blocks[s.first / BLOCK], Some(s));
+        read_all(src, first, last + l - 1, &mut |cols| {
+            let rows = cols.rows(0, cols.len());
+            stream
+                .push(rows, false, None, wanted, &mut visit)
+                .expect("no check, no error");
+        })?;
+        stream.finish(&mut visit);
+        b = end;
+    }
+    Ok(builder.finish())
+}
+
+/// Windows at most this many samples apart are read in one read (the samples between
+/// them skipped).
+const WINDOW_GAP: usize = 1 << 16;
+
+/// Reads the samples of every window (sorted, disjoint sample ranges) in order, handing
+/// each window's part of each chunk to `visit(window, x, y, z)`.
+fn over_windows<R: Reread + ?Sized>(
+    src: &mut R,
+    windows: &[(usize, usize)],
+    mut visit: impl FnMut(usize, &[f64], &[f64], &[f64]),
+) -> Result<(), R::Error> {
+    let mut g = 0;
+    while g < windows.len() {
+        let mut h = g + 1;
+        while h < windows.len() && windows[h].0 - windows[h - 1].1 <= WINDOW_GAP {
+            h += 1;
+        }
+        let (start, end) = (windows[g].0, windows[h - 1].1);
+        let (mut at, mut w) = (start, g);
+        read_all(src, start, end, &mut |cols| {
+            let [x, y, z] = cols.0;
+            let stop = at + x.len();
+            while w < h && windows[w].0 < stop {
+                let (s, e) = windows[w];
+                let (lo, hi) = (s.max(at) - at, e.min(stop) - at);
+                if hi > lo {
+                    visit(w, &x[lo..hi], &y[lo..hi], &z[lo..hi]);
+                }
+                if e > stop {
+                    break;
+                }
+                w += 1;
+            }
+            at = stop;
+        })?;
+        g = h;
+    }
+    Ok(())
+}
+
+/// [`StillWindow::from_samples`] of every window, from two reads of each: the sums, then
+/// the sums of squared deviations about the means (each axis added in time order).
+fn window_stats_reread<R: Reread + ?Sized>(
+    src: &mut R,
+    windows: &[(usize, usize)],
+) -> Result<Vec<StillWindow>, R::Error> {
+    let zero: f64 = std::iter::empty::<f64>().sum();
+    let mut totals = vec![[zero; 3]; windows.len()];
+    over_windows(src, windows, |w, x, y, z| {
+        let t = &mut totals[w];
+        for ((a, b), c) in x.iter().zip(y).zip(z) {
+            t[0] += a;
+            t[1] += b;
+            t[2] += c;
         }
     })?;
-    close(&mut run);
-    Ok(spans)
+    let means: Vec<[f64; 3]> = totals
+        .iter()
+        .zip(windows)
+        .map(|(&t, &(s, e))| window_mean(t, s, e))
+        .collect();
+    let mut ss = vec![[zero; 3]; windows.len()];
+    over_windows(src, windows, |w, x, y, z| {
+        let (m, t) = (means[w], &mut ss[w]);
+        for ((a, b), c) in x.iter().zip(y).zip(z) {
+            t[0] += (a - m[0]).powi(2);
+            t[1] += (b - m[1]).powi(2);
+            t[2] += (c - m[2]).powi(2);
+        }
+    })?;
+    Ok(windows
+        .iter()
+        .zip(means.into_iter().zip(ss))
+        .map(|(&(start, end), (mean, ss))| StillWindow {
+            start,
+            end,
+            mean_mps2: mean,
+            sigma_mps2: window_sigma(ss, start, end),
+        })
+        .collect())
 }
 
 // ---------------------------------------------------------------------------------------
@@ -1891,6 +2312,215 @@ mod tests {
             }
         }
         assert!(Columns::new(&[1.0], &[1.0, 2.0], &[1.0]).is_none());
+    }
+
+    /// A record read again in chunks whose lengths cycle through `chunks`; counts the
+    /// samples read.
+    struct Chunked<'a> {
+        cols: [&'a [f64]; 3],
+        chunks: &'a [usize],
+        read: usize,
+    }
+
+    impl Reread for Chunked<'_> {
+        type Error = String;
+        fn len(&self) -> usize {
+            self.cols[0].len()
+        }
+        fn read(
+            &mut self,
+            start: usize,
+            end: usize,
+            visit: &mut dyn FnMut(Columns<'_>),
+        ) -> Result<(), String> {
+            assert!(start < end && end <= self.len(), "{start}..{end}");
+            let [x, y, z] = self.cols;
+            let (mut at, mut k) = (start, 0);
+            while at < end {
+                let e = (at + self.chunks[k % self.chunks.len()]).min(end);
+                visit(Columns::new(&x[at..e], &y[at..e], &z[at..e]).unwrap());
+                at = e;
+                k += 1;
+            }
+            self.read += end - start;
+            Ok(())
+        }
+    }
+
+    fn columns_of(s: &[[f64; 3]]) -> [Vec<f64>; 3] {
+        std::array::from_fn(|i| s.iter().map(|a| a[i]).collect())
+    }
+
+    #[test]
+    fn reread_detection_is_bit_identical_to_the_in_memory_one() {
+        let mut records: Vec<(&str, Vec<[f64; 3]>)> = vec![
+            ("short holds", tumble_record(200, 50, 0.01, |_| 1.0)),
+            ("long holds", tumble_record(5000, 300, 0.01, |_| 1.0)),
+            (
+                "growing noise",
+                tumble_record(9000, 9000, 0.02, |k| 1.0 + (k as f64 / 3000.0).powi(2)),
+            ),
+            (
+                "bursts",
+                tumble_record(4096, 4096, 0.01, |k| if k % 1500 < 40 { 3.0 } else { 1.0 }),
+            ),
+            ("noise-free", tumble_record(3000, 100, 0.0, |_| 1.0)),
+        ];
+        // Exactly one window long, and shorter than a window (an error either way).
+        let one = tumble_record(100, 0, 0.01, |_| 1.0)[..100].to_vec();
+        records.push(("one window", one.clone()));
+        records.push(("shorter than a window", one[..99].to_vec()));
+        // A value that is not finite (the same first one reported).
+        let mut nan = tumble_record(500, 50, 0.01, |_| 1.0);
+        nan[1234][1] = f64::NAN;
+        nan[1300][0] = f64::INFINITY;
+        records.push(("not finite", nan));
+        let chunkings: [&[usize]; 6] = [
+            &[1],
+            &[7],
+            &[4096],
+            &[65536],
+            &[4097, 3, 1, 999],
+            &[13, 1 << 20],
+        ];
+        for (name, s) in &records {
+            let [x, y, z] = columns_of(s);
+            for opts in [
+                StillOptions::default(),
+                // Windows from the very first to the very last sample (no trim).
+                StillOptions {
+                    window_s: 0.37,
+                    threshold_factor: 1.5,
+                    min_length_s: 2.0,
+                    trim_s: Some(0.0),
+                },
+                // A window longer than a block of positions.
+                StillOptions {
+                    window_s: 45.0,
+                    threshold_factor: 4.0,
+                    min_length_s: 0.0,
+                    trim_s: None,
+                },
+            ] {
+                let memory = detect_still(s, 100.0, &opts);
+                for &chunks in &chunkings {
+                    let mut src = Chunked {
+                        cols: [&x, &y, &z],
+                        chunks,
+                        read: 0,
+                    };
+                    let reread = detect_still_reread(&mut src, 100.0, &opts);
+                    let what = format!("{name}, chunks {chunks:?}, {opts:?}");
+                    match (&memory, &reread) {
+                        (Ok(m), Ok(r)) => {
+                            // Debug prints every f64 in shortest round-trip form (and
+                            // −0 as -0.0): equal text, equal bits; v_min and the threshold
+                            // also compared as bits.
+                            assert_eq!(format!("{m:?}"), format!("{r:?}"), "{what}");
+                            assert_eq!(
+                                m.quietest_variance.to_bits(),
+                                r.quietest_variance.to_bits()
+                            );
+                            assert_eq!(
+                                m.threshold_variance.to_bits(),
+                                r.threshold_variance.to_bits()
+                            );
+                            for (a, b) in m.windows.iter().zip(&r.windows) {
+                                for i in 0..3 {
+                                    assert_eq!(a.mean_mps2[i].to_bits(), b.mean_mps2[i].to_bits());
+                                    assert_eq!(
+                                        a.sigma_mps2[i].to_bits(),
+                                        b.sigma_mps2[i].to_bits()
+                                    );
+                                }
+                            }
+                            // One whole read, the windows twice, and the straddling blocks.
+                            let in_windows: usize = r.windows.iter().map(|w| w.count()).sum();
+                            assert!(src.read >= s.len() + 2 * in_windows, "{what}");
+                        }
+                        (Err(m), Err(RereadError::Calib(r))) => {
+                            // (Debug: a NaN in the error is not equal to itself.)
+                            assert_eq!(format!("{m:?}"), format!("{r:?}"), "{what}");
+                            // The record was read once before the error.
+                            assert_eq!(src.read, s.len(), "{what}");
+                        }
+                        _ => panic!("{what}: {memory:?} against {reread:?}"),
+                    }
+                }
+            }
+        }
+        // Pass 2 reads only the blocks that straddle the threshold (long holds: a few
+        // blocks at each move), not the whole record again.
+        let s = tumble_record(50_000, 300, 0.01, |_| 1.0);
+        let [x, y, z] = columns_of(&s);
+        let mut src = Chunked {
+            cols: [&x, &y, &z],
+            chunks: &[65536],
+            read: 0,
+        };
+        let r = detect_still_reread(&mut src, 100.0, &StillOptions::default()).unwrap();
+        let in_windows: usize = r.windows.iter().map(|w| w.count()).sum();
+        let pass2 = src.read - s.len() - 2 * in_windows;
+        assert!(
+            pass2 < s.len() / 4,
+            "pass 2 read {pass2} of {} samples",
+            s.len()
+        );
+        assert_eq!(
+            format!("{r:?}"),
+            format!(
+                "{:?}",
+                detect_still(&s, 100.0, &StillOptions::default()).unwrap()
+            )
+        );
+    }
+
+    /// A source whose reads fail after `ok` reads.
+    struct Failing(usize);
+
+    impl Reread for Failing {
+        type Error = &'static str;
+        fn len(&self) -> usize {
+            1000
+        }
+        fn read(
+            &mut self,
+            start: usize,
+            end: usize,
+            visit: &mut dyn FnMut(Columns<'_>),
+        ) -> Result<(), &'static str> {
+            if self.0 == 0 {
+                return Err("changed");
+            }
+            self.0 -= 1;
+            let v = vec![1.0; end - start];
+            visit(Columns::new(&v, &v, &v).unwrap());
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn reread_errors_of_the_source_come_first() {
+        // A window longer than the record: the read's error, not the detection's.
+        let long = StillOptions {
+            window_s: 100.0,
+            ..StillOptions::default()
+        };
+        assert_eq!(
+            detect_still_reread(&mut Failing(0), 100.0, &long),
+            Err(RereadError::Read("changed"))
+        );
+        assert!(matches!(
+            detect_still_reread(&mut Failing(1), 100.0, &long),
+            Err(RereadError::Calib(CalibError::Window { .. }))
+        ));
+        // A read failing in a later pass fails the detection.
+        for ok in 0..3 {
+            assert_eq!(
+                detect_still_reread(&mut Failing(ok), 100.0, &StillOptions::default()),
+                Err(RereadError::Read("changed"))
+            );
+        }
     }
 
     fn c_example() -> Coefficients {

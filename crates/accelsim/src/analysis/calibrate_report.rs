@@ -12,9 +12,9 @@
 use serde::Serialize;
 
 use crate::analysis::calibrate::{
-    detect_still, leave_one_out, multi_position, norm_errors, six_position, spread, CalibError,
-    Calibration, Matrix9, ParamsFile, Samples, Spread, StillOptions, StillWindow, EQUIVALENT_NAMES,
-    PARAMETERS, PARAMETER_NAMES,
+    detect_still, detect_still_reread, leave_one_out, multi_position, norm_errors, six_position,
+    spread, CalibError, Calibration, Detection, Matrix9, ParamsFile, Reread, RereadError, Samples,
+    Spread, StillOptions, StillWindow, EQUIVALENT_NAMES, PARAMETERS, PARAMETER_NAMES,
 };
 use crate::report::Table;
 use crate::spec::units::STANDARD_GRAVITY_MPS2;
@@ -234,11 +234,61 @@ fn step<T>(step: &'static str, r: Result<T, CalibError>) -> Result<T, StepError>
 pub fn calibrate_recording<S: Samples + ?Sized>(
     req: &Request<'_, S>,
 ) -> Result<CalibrationReport, StepError> {
-    let rate = req.source.rate_hz;
     let det = step(
         "still detection",
-        detect_still(req.samples, rate, &req.still),
+        detect_still(req.samples, req.source.rate_hz, &req.still),
     )?;
+    let settings = Settings {
+        source: req.source.clone(),
+        gravity_mps2: req.gravity_mps2,
+        gravity_source: req.gravity_source.clone(),
+        still: req.still,
+        method: req.method,
+        max_tilt_deg: req.max_tilt_deg,
+    };
+    report(&settings, req.samples.len(), det)
+}
+
+/// A [`Request`] without its samples: what [`calibrate_reread`] is given beside its
+/// [`Reread`] record.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Settings {
+    /// The record's origin.
+    pub source: Source,
+    /// Local gravity, m/s².
+    pub gravity_mps2: f64,
+    /// How `gravity_mps2` was obtained.
+    pub gravity_source: String,
+    /// Still detection settings.
+    pub still: StillOptions,
+    /// Six-position or multi-position.
+    pub method: Method,
+    /// Six-position: largest tilt of a pose from its axis, degrees.
+    pub max_tilt_deg: f64,
+}
+
+/// [`calibrate_recording`] of a record read again from storage for each pass
+/// ([`Reread`], with [`detect_still_reread`]): the same report, bit for bit. A read error
+/// (`RereadError::Read`) comes before any step's.
+pub fn calibrate_reread<R: Reread + ?Sized>(
+    samples: &mut R,
+    settings: &Settings,
+) -> Result<CalibrationReport, RereadError<R::Error, StepError>> {
+    let det = detect_still_reread(samples, settings.source.rate_hz, &settings.still).map_err(
+        |e| match e {
+            RereadError::Read(e) => RereadError::Read(e),
+            RereadError::Calib(source) => RereadError::Calib(StepError {
+                step: "still detection",
+                source,
+            }),
+        },
+    )?;
+    report(settings, samples.len(), det).map_err(RereadError::Calib)
+}
+
+/// The calibration and its checks on the windows found.
+fn report(req: &Settings, samples: usize, det: Detection) -> Result<CalibrationReport, StepError> {
+    let rate = req.source.rate_hz;
     let windows = &det.windows;
     let g = req.gravity_mps2;
     let fitted = match req.method {
@@ -258,7 +308,7 @@ pub fn calibrate_recording<S: Samples + ?Sized>(
     let loo_values: Vec<f64> = loo.iter().flatten().copied().collect();
     Ok(CalibrationReport {
         source: req.source.clone(),
-        samples: req.samples.len(),
+        samples,
         gravity_mps2: g,
         gravity_source: req.gravity_source.clone(),
         detection: DetectionSummary {

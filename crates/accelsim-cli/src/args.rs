@@ -231,8 +231,17 @@ pub fn read_recording(
     options: &accelsim::io::recording::ReadOptions,
     column_hint: &str,
 ) -> Result<accelsim::io::recording::Recording> {
+    accelsim::io::recording::read(file, options).map_err(|e| recording_error(e, column_hint))
+}
+
+/// A reader's error, with the flag that fixes it; `column_hint` says how to choose columns
+/// for this command.
+pub fn recording_error(
+    e: accelsim::io::recording::RecordingError,
+    column_hint: &str,
+) -> anyhow::Error {
     use accelsim::io::recording::RecordingError;
-    accelsim::io::recording::read(file, options).map_err(|e| {
+    {
         let hint = match &e {
             RecordingError::Unit { .. } => {
                 "\n  (raw counts: --counts-per-g N; physical values: --units g|mps2)".to_string()
@@ -246,7 +255,7 @@ pub fn read_recording(
             _ => String::new(),
         };
         anyhow!("{e}{hint}")
-    })
+    }
 }
 
 /// The output data rate of a run (see `accelsim::model::odr`): `params` at the chosen ODR

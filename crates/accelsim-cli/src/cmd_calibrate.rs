@@ -4,12 +4,14 @@
 use std::path::PathBuf;
 
 use accelsim::analysis::calibrate::{
-    CalibError, Columns, Samples, StillOptions, DEFAULT_MAX_TILT_DEG, DEFAULT_THRESHOLD_FACTOR,
+    CalibError, Columns, Reread, RereadError, Samples, StillOptions, DEFAULT_MAX_TILT_DEG,
+    DEFAULT_THRESHOLD_FACTOR,
 };
 use accelsim::analysis::calibrate_report::{
-    calibrate_recording, CalibrationReport, Method, Request, Source,
+    calibrate_recording, calibrate_reread, CalibrationReport, Method, Request, Settings, Source,
 };
 use accelsim::io::output::{AccelUnit, Format, SampleWriter};
+use accelsim::io::recording::{NpyStream, RecordingError};
 use accelsim::spec::units::Dimension;
 use accelsim::spec::AxisSet;
 use accelsim::world::gravity::{gravity_mps2, GravityModel};
@@ -79,6 +81,55 @@ pub struct Args {
     /// Print the report as JSON (the library's `CalibrationReport`) instead of text.
     #[arg(long)]
     json: bool,
+    /// NPY input: read the file again for each pass instead of keeping its columns
+    /// (auto: above STREAM_ABOVE rows). The same outputs either way (for tests and
+    /// benchmarks).
+    #[arg(long, hide = true, default_value = "auto", value_parser = ["auto", "always", "never"])]
+    stream: String,
+}
+
+/// NPY recordings of more rows than this are read again for each pass rather than kept
+/// (3 columns × 8 B × 2·10⁷ = 480 MB kept below it).
+const STREAM_ABOVE: usize = 20_000_000;
+
+/// How to choose the columns, for the reader's errors.
+const COLUMN_HINT: &str = "choose the x,y,z columns with --column X,Y,Z";
+
+/// An NPY recording read again for each pass of the calibration.
+struct NpyFile(NpyStream);
+
+impl Reread for NpyFile {
+    type Error = RecordingError;
+    fn len(&self) -> usize {
+        self.0.len()
+    }
+    fn read(
+        &mut self,
+        start: usize,
+        end: usize,
+        visit: &mut dyn FnMut(Columns<'_>),
+    ) -> Result<(), RecordingError> {
+        self.0.read(start, end, &mut |c| {
+            visit(Columns::new(&c[0], &c[1], &c[2]).expect("channels of one length"))
+        })
+    }
+}
+
+/// The samples, as the outputs read them: in memory, or read again from the file.
+enum Record<'a> {
+    Memory(&'a Columns<'a>),
+    File(&'a mut NpyFile),
+}
+
+/// Whether `path` starts with the NPY magic (false if it cannot be read: the reader then
+/// says why).
+fn is_npy(path: &std::path::Path) -> bool {
+    use std::io::Read;
+    let mut magic = [0u8; 6];
+    std::fs::File::open(path)
+        .and_then(|mut f| f.read_exact(&mut magic))
+        .is_ok()
+        && &magic == b"\x93NUMPY"
 }
 
 pub fn run(a: Args) -> Result<()> {
@@ -113,11 +164,19 @@ pub fn run(a: Args) -> Result<()> {
         );
     }
 
-    let rec = crate::args::read_recording(
-        &a.file,
-        &options,
-        "choose the x,y,z columns with --column X,Y,Z",
-    )?;
+    let method = if a.method == "six" {
+        Method::Six
+    } else {
+        Method::Multi
+    };
+    if a.stream != "never" && is_npy(&a.file) {
+        let npy = NpyStream::open(&a.file, &options)
+            .map_err(|e| crate::args::recording_error(e, COLUMN_HINT))?;
+        if npy.channels() == 3 && (a.stream == "always" || npy.len() > STREAM_ABOVE) {
+            return run_reread(&a, NpyFile(npy), g, g_source, still, method);
+        }
+    }
+    let rec = crate::args::read_recording(&a.file, &options, COLUMN_HINT)?;
     // The recording's own site, when it says (a `gravity_mps2,…` metadata line).
     let (g, g_source) = match rec
         .metadata
@@ -161,11 +220,7 @@ pub fn run(a: Args) -> Result<()> {
         gravity_mps2: g,
         gravity_source: g_source,
         still,
-        method: if a.method == "six" {
-            Method::Six
-        } else {
-            Method::Multi
-        },
+        method,
         max_tilt_deg: a.max_tilt,
     };
     let report = calibrate_recording(&request)
@@ -175,7 +230,57 @@ pub fn run(a: Args) -> Result<()> {
     } else {
         report.to_text()
     };
-    write_outputs(&a, &report, &samples, rec.rate_hz, &out)
+    write_outputs(&a, &report, Record::Memory(&samples), &out)
+}
+
+/// The calibration of an NPY recording read again for each pass (no metadata: gravity as
+/// given or the default).
+fn run_reread(
+    a: &Args,
+    mut src: NpyFile,
+    g: f64,
+    g_source: String,
+    still: StillOptions,
+    method: Method,
+) -> Result<()> {
+    let n = src.len();
+    let info = match src.0.info() {
+        Some(info) => info.clone(),
+        None => {
+            // No rate or unit without the first pass: it fails and says why.
+            src.0
+                .read(0, n, &mut |_| {})
+                .map_err(|e| crate::args::recording_error(e, COLUMN_HINT))?;
+            src.0.info().expect("checked by the first pass").clone()
+        }
+    };
+    let path = src.0.path().to_string();
+    let settings = Settings {
+        source: Source {
+            path: path.clone(),
+            rate_hz: info.rate_hz,
+            rate_source: info.rate_source,
+            columns: info.channels,
+            unit_note: info.unit_note,
+        },
+        gravity_mps2: g,
+        gravity_source: g_source,
+        still,
+        method,
+        max_tilt_deg: a.max_tilt,
+    };
+    let report = calibrate_reread(&mut src, &settings).map_err(|e| match e {
+        RereadError::Read(e) => crate::args::recording_error(e, COLUMN_HINT),
+        RereadError::Calib(e) => {
+            anyhow::Error::new(e.source).context(format!("{path}: {}", e.step))
+        }
+    })?;
+    let out = if a.json {
+        serde_json::to_string_pretty(&report)? + "\n"
+    } else {
+        report.to_text()
+    };
+    write_outputs(a, &report, Record::File(&mut src), &out)
 }
 
 /// Local gravity and where it came from: --gravity, --site, or standard gravity.
@@ -254,10 +359,10 @@ const APPLY_BLOCK: usize = 1 << 16;
 fn write_outputs(
     a: &Args,
     report: &CalibrationReport,
-    samples: &Columns<'_>,
-    rate_hz: f64,
+    samples: Record<'_>,
     out: &str,
 ) -> Result<()> {
+    let rate_hz = report.source.rate_hz;
     let mut outs = crate::outputs::Outputs::new();
     if let Some(path) = &a.output {
         outs.put(
@@ -270,26 +375,55 @@ fn write_outputs(
         let f = crate::outputs::Outputs::open(path)?;
         // Corrected and written a block of rows at a time (not a corrected copy of the
         // whole record): the same rows, so the same bytes.
-        let written = SampleWriter::new(
+        let n = match &samples {
+            Record::Memory(s) => s.len(),
+            Record::File(f) => f.len(),
+        };
+        let mut w = SampleWriter::new(
             f,
             Format::Csv,
             AxisSet([true; 3]),
             AccelUnit::G,
             rate_hz,
-            samples.len() as u64,
+            n as u64,
         )
-        .and_then(|mut w| {
-            let mut block = Vec::with_capacity(APPLY_BLOCK);
-            for start in (0..samples.len()).step_by(APPLY_BLOCK) {
-                let end = (start + APPLY_BLOCK).min(samples.len());
-                block.clear();
-                block.extend(samples.rows(start, end));
-                w.write(&report.calibration.apply_record(&block))?;
-            }
-            Ok(w)
-        })
-        .and_then(|w| w.finish())
         .map_err(|e| crate::outputs::write_failed(path, e))?;
+        let cal = &report.calibration;
+        let mut block = Vec::with_capacity(APPLY_BLOCK);
+        let mut failed: Option<std::io::Error> = None;
+        let mut flush = |block: &mut Vec<[f64; 3]>| {
+            if failed.is_none() && !block.is_empty() {
+                failed = w.write(&cal.apply_record(block)).err();
+            }
+            block.clear();
+        };
+        match samples {
+            Record::Memory(samples) => {
+                for start in (0..n).step_by(APPLY_BLOCK) {
+                    let end = (start + APPLY_BLOCK).min(n);
+                    block.extend(samples.rows(start, end));
+                    flush(&mut block);
+                }
+            }
+            Record::File(src) => {
+                src.read(0, n, &mut |c| {
+                    for r in c.rows(0, c.len()) {
+                        block.push(r);
+                        if block.len() == APPLY_BLOCK {
+                            flush(&mut block);
+                        }
+                    }
+                })
+                .map_err(|e| crate::args::recording_error(e, COLUMN_HINT))?;
+                flush(&mut block);
+            }
+        }
+        if let Some(e) = failed {
+            return Err(crate::outputs::write_failed(path, e));
+        }
+        let written = w
+            .finish()
+            .map_err(|e| crate::outputs::write_failed(path, e))?;
         outs.add(written, format!("wrote {}", path.display()));
     }
     if let Some(p) = &a.plot {

@@ -57,6 +57,13 @@ pub struct Capped {
     limit: u64,
 }
 
+impl Capped {
+    /// The file (for reads at an offset, which the cap does not count).
+    pub(crate) fn file(&self) -> &File {
+        self.inner.get_ref()
+    }
+}
+
 impl Read for Capped {
     fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
         let n = self.inner.read(buf)?;

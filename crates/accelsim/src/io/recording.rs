@@ -332,6 +332,15 @@ pub enum RecordingError {
         /// Needed.
         needed: usize,
     },
+    /// The file changed between two reads of it ([`NpyStream`], which reads a file again
+    /// for each pass).
+    #[error("{path}: changed while it was being read ({why}); read it again once it is complete")]
+    Changed {
+        /// File.
+        path: String,
+        /// What changed.
+        why: String,
+    },
     /// The NPY file is malformed or of an unsupported kind.
     #[error("{path}: not a readable NPY file: {why}")]
     Npy {
@@ -750,6 +759,18 @@ fn read_npy_pass(
     opts: &ReadOptions,
     stream_time: bool,
 ) -> Result<Table, RecordingError> {
+    let (mut f, pending, rows, cols) = npy_open(path, name)?;
+    let mut cols_read = NpyColumns::new(rows, cols, name, opts, stream_time, true)?;
+    npy_data(&mut f, pending, cols, name, &mut cols_read, |_| {})?;
+    cols_read.finish()
+}
+
+/// Opens an NPY file and reads its header: the file positioned after what was read, the
+/// data bytes read with the header, and the shape (rows, columns).
+fn npy_open(
+    path: &Path,
+    name: &str,
+) -> Result<(crate::files::Capped, Vec<u8>, usize, usize), RecordingError> {
     let io_err = |source| RecordingError::Io {
         path: name.to_string(),
         source,
@@ -766,12 +787,28 @@ fn read_npy_pass(
         head.extend_from_slice(&rest[..got]);
     }
     let (rows, cols) = npy_shape(&head, hlen, start, name)?;
-    let mut cols_read = NpyColumns::new(rows, cols, name, opts, stream_time)?;
+    let pending = head.split_off(start + hlen);
+    Ok((f, pending, rows, cols))
+}
+
+/// The data of an NPY file from `f` on (after `pending`, data bytes already read), in
+/// order, to `cols_read` (which checks it) and then, whole rows at a time, to `rows`.
+fn npy_data(
+    f: &mut crate::files::Capped,
+    mut pending: Vec<u8>,
+    cols: usize,
+    name: &str,
+    cols_read: &mut NpyColumns,
+    mut rows: impl FnMut(&[u8]),
+) -> Result<(), RecordingError> {
+    let io_err = |source| RecordingError::Io {
+        path: name.to_string(),
+        source,
+    };
     // Whole rows at a time, 1 MiB or so per read; a second thread reads the next part of
     // the file while this one parses (reads of the same sizes as one thread would make:
     // the rest of the first part after the header, then whole parts).
     let size = 8 * cols * (1 + (1 << 17) / cols);
-    let mut pending = head.split_off(start + hlen);
     let first = size.saturating_sub(pending.len()).max(1);
     std::thread::scope(|scope| {
         let (tx, rx) = std::sync::mpsc::sync_channel::<std::io::Result<Vec<u8>>>(2);
@@ -779,7 +816,7 @@ fn read_npy_pass(
             let mut want = first;
             loop {
                 let mut part = Vec::with_capacity(want);
-                let r = (&mut f).take(want as u64).read_to_end(&mut part);
+                let r = (&mut *f).take(want as u64).read_to_end(&mut part);
                 let more = matches!(r, Ok(got) if got == want);
                 if tx.send(r.map(|_| part)).is_err() || !more {
                     break;
@@ -800,6 +837,7 @@ fn read_npy_pass(
             let len = data.len();
             let whole = len - len % (8 * cols);
             cols_read.push(&data[..whole])?;
+            rows(&data[..whole]);
             pending = data[whole..].to_vec();
             if got == 0 || len < size {
                 break;
@@ -809,8 +847,7 @@ fn read_npy_pass(
             cols_read.push_tail(pending.len())?;
         }
         Ok::<(), RecordingError>(())
-    })?;
-    cols_read.finish()
+    })
 }
 
 /// Reads until `buf` is full or the end; returns the bytes read.
@@ -935,6 +972,7 @@ impl NpyColumns {
         name: &str,
         opts: &ReadOptions,
         stream_time: bool,
+        keep: bool,
     ) -> Result<NpyColumns, RecordingError> {
         let columns: Vec<String> = (0..cols).map(|c| c.to_string()).collect();
         let (mut idx, time) = wanted(&columns, opts, name)?;
@@ -955,8 +993,10 @@ impl NpyColumns {
             ));
         }
         let mut values: Vec<Option<Vec<f64>>> = vec![None; cols];
-        for &i in &idx {
-            values[i] = Some(Vec::with_capacity(rows));
+        if keep {
+            for &i in &idx {
+                values[i] = Some(Vec::with_capacity(rows));
+            }
         }
         Ok(NpyColumns {
             rows,
@@ -1066,7 +1106,7 @@ fn parse_npy(bytes: &[u8], name: &str, opts: &ReadOptions) -> Result<Table, Reco
     let (hlen, start) = npy_header_len(bytes, name)?;
     let (rows, cols) = npy_shape(bytes, hlen, start, name)?;
     let data = &bytes[start + hlen..];
-    let mut c = NpyColumns::new(rows, cols, name, opts, false)?;
+    let mut c = NpyColumns::new(rows, cols, name, opts, false, true)?;
     if data.len() != 8 * rows * cols {
         return Err(c.size_error(data.len()));
     }
@@ -1359,6 +1399,426 @@ fn scale_checked(values: &mut [f64], scale: f64) -> Option<usize> {
         *x = y;
     }
     None
+}
+
+/// What an [`NpyStream`] says of its recording: a [`Recording`] without the samples.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StreamInfo {
+    /// Sample rate, Hz.
+    pub rate_hz: f64,
+    /// Where the rate came from (as [`Recording::rate_source`]).
+    pub rate_source: String,
+    /// How the columns were scaled to m/s² (as [`Recording::unit_note`]).
+    pub unit_note: String,
+    /// The selected columns' names (as [`Channel::name`]).
+    pub channels: Vec<String>,
+}
+
+/// Rows per read of an [`NpyStream`] after its first pass.
+const STREAM_ROWS: usize = 1 << 16;
+
+/// An NPY recording read again from the file for each pass instead of kept: memory is a
+/// few chunks of 64 Ki rows, whatever the file's length (for an analysis that needs
+/// several passes over a record too large to hold, e.g. `accelsim calibrate` of 10⁸
+/// samples).
+///
+/// The first pass over the whole record ([`NpyStream::read`] of `0..len`; any other read
+/// makes it first) reads the file exactly as [`read`] does and checks what it checks, so
+/// it fails with the same error in the same order: the header, the data's size and
+/// finiteness, the time column (kept in memory only if its steps need the median check),
+/// the rate, each column's unit and range. Later passes read the rows asked for at their
+/// offset; a file whose size or modification time differs from when it was opened, or
+/// that ends early, is an error ([`RecordingError::Changed`]), never a wrong answer.
+/// Values are scaled to m/s² with the same multiplication as [`read`]: the same bits.
+pub struct NpyStream {
+    name: String,
+    opts: ReadOptions,
+    file: crate::files::Capped,
+    /// Data bytes read with the header, before the first pass.
+    pending: Option<Vec<u8>>,
+    data_start: u64,
+    rows: usize,
+    cols: usize,
+    /// Column of each selected channel, and its scale to m/s² (1 if its unit is wrong: the
+    /// first pass then fails).
+    idx: Vec<usize>,
+    scales: Vec<f64>,
+    size: u64,
+    modified: Option<std::time::SystemTime>,
+    expected: Option<StreamInfo>,
+    checked: Option<StreamInfo>,
+}
+
+impl NpyStream {
+    /// Opens an NPY recording and checks its header and column selection (the errors
+    /// [`read`] gives before any data). Not for CSV: [`RecordingError::Npy`] unless the
+    /// file starts with the NPY magic.
+    pub fn open(path: &Path, opts: &ReadOptions) -> Result<NpyStream, RecordingError> {
+        let name = path.display().to_string();
+        let (file, pending, rows, cols) = npy_open(path, &name)?;
+        let io_err = |source| RecordingError::Io {
+            path: name.clone(),
+            source,
+        };
+        let meta = file.file().metadata().map_err(io_err)?;
+        // Where the data starts: after the header (what was read, less the data read).
+        let data_start = {
+            use std::io::Seek;
+            let mut f = file.file();
+            f.stream_position().map_err(io_err)? - pending.len() as u64
+        };
+        // The errors of the column selection, as the reader gives them before any data.
+        NpyColumns::new(rows, cols, &name, opts, true, false)?;
+        let columns: Vec<String> = (0..cols).map(|c| c.to_string()).collect();
+        let (idx, time) = wanted(&columns, opts, &name)?;
+        let units: Vec<_> = idx
+            .iter()
+            .map(|&i| unit_of(&columns[i], opts.unit, &name))
+            .collect();
+        let scales = units
+            .iter()
+            .map(|u| u.as_ref().map_or(1.0, |u| u.0))
+            .collect();
+        let mut s = NpyStream {
+            name,
+            opts: opts.clone(),
+            file,
+            pending: Some(pending),
+            data_start,
+            rows,
+            cols,
+            idx,
+            scales,
+            size: meta.len(),
+            modified: meta.modified().ok(),
+            expected: None,
+            checked: None,
+        };
+        // What the first pass will find if it succeeds: the rate from the time column's
+        // first and last values (as the reader computes it), the units' notes.
+        let rate = match (&opts.rate, time) {
+            (RateSpec::Hz(hz), _) if hz.is_finite() && *hz > 0.0 => Some((*hz, "given".into())),
+            (RateSpec::TimeColumn(_), Some(t)) => s.rate_from_ends(t, &columns[t]),
+            _ => None,
+        };
+        if let (Some((rate_hz, rate_source)), Ok(units)) =
+            (rate, units.into_iter().collect::<Result<Vec<_>, _>>())
+        {
+            let mut notes: Vec<String> = Vec::new();
+            for (_, note) in units {
+                if !notes.contains(&note) {
+                    notes.push(note);
+                }
+            }
+            let labels = npy_labels(cols);
+            s.expected = Some(StreamInfo {
+                rate_hz,
+                rate_source,
+                unit_note: notes.join("; "),
+                channels: s.idx.iter().map(|&i| labels[i].clone()).collect(),
+            });
+        }
+        Ok(s)
+    }
+
+    /// The file, as given (as [`Recording::path`]).
+    pub fn path(&self) -> &str {
+        &self.name
+    }
+
+    /// Samples per channel (the array's rows).
+    pub fn len(&self) -> usize {
+        self.rows
+    }
+
+    /// No samples (never: the reader needs [`MIN_SAMPLES`]).
+    pub fn is_empty(&self) -> bool {
+        self.rows == 0
+    }
+
+    /// Channels selected.
+    pub fn channels(&self) -> usize {
+        self.idx.len()
+    }
+
+    /// The rate, units and channel names: as checked by the first pass once it has run;
+    /// before, what it will find if it succeeds (`None` if that cannot be known without
+    /// it, e.g. no rate: the first pass then fails and says why).
+    pub fn info(&self) -> Option<&StreamInfo> {
+        self.checked.as_ref().or(self.expected.as_ref())
+    }
+
+    /// The rate from the time column's first and last values, if both can be read and
+    /// give one.
+    fn rate_from_ends(&self, t: usize, name: &str) -> Option<(f64, String)> {
+        let mut v = [0u8; 8];
+        let mut at = |row: usize| {
+            let off = self.data_start + 8 * (row * self.cols + t) as u64;
+            read_at(self.file.file(), &mut v, off).ok()?;
+            Some(f64::from_le_bytes(v))
+        };
+        let (first, last) = (at(0)?, at(self.rows - 1)?);
+        rate_from_span(self.rows, first, last, time_scale(name), name, &self.name).ok()
+    }
+
+    /// Reads rows `start..end` (`start < end ≤ len`), handing them to `visit` in chunks,
+    /// each as one `Vec` per selected channel (m/s²). The first read checks the whole file
+    /// (see [`NpyStream`]).
+    pub fn read(
+        &mut self,
+        start: usize,
+        end: usize,
+        visit: &mut dyn FnMut(&[Vec<f64>]),
+    ) -> Result<(), RecordingError> {
+        assert!(start < end && end <= self.rows, "rows {start}..{end}");
+        if self.checked.is_none() {
+            if (start, end) == (0, self.rows) {
+                return self.first_pass(visit);
+            }
+            self.first_pass(&mut |_| {})?;
+        }
+        self.reread(start, end, &mut |_, chunk| visit(chunk))
+    }
+
+    fn changed(&self, why: String) -> RecordingError {
+        RecordingError::Changed {
+            path: self.name.clone(),
+            why,
+        }
+    }
+
+    /// The file as it was opened?
+    fn check_unchanged(&self) -> Result<(), RecordingError> {
+        let meta = self
+            .file
+            .file()
+            .metadata()
+            .map_err(|source| RecordingError::Io {
+                path: self.name.clone(),
+                source,
+            })?;
+        if meta.len() != self.size {
+            return Err(self.changed(format!("it had {} bytes, now {}", self.size, meta.len())));
+        }
+        if meta.modified().ok() != self.modified {
+            return Err(self.changed("its modification time changed".into()));
+        }
+        Ok(())
+    }
+
+    /// The first pass: the reader's own loop and checks (same chunks, same errors), each
+    /// chunk's channels also scaled and handed on; then the checks the reader makes after
+    /// the data, in its order.
+    fn first_pass(&mut self, visit: &mut dyn FnMut(&[Vec<f64>])) -> Result<(), RecordingError> {
+        let (rows, cols) = (self.rows, self.cols);
+        let mut cols_read = NpyColumns::new(rows, cols, &self.name, &self.opts, true, false)?;
+        let k = self.idx.len();
+        let mut bufs: Vec<Vec<f64>> = vec![Vec::new(); k];
+        // Per channel, its first value out of range: (row, the value as read).
+        let mut bad: Vec<Option<(usize, f64)>> = vec![None; k];
+        let mut row = 0;
+        let (idx, scales) = (&self.idx, &self.scales);
+        let pending = self.pending.take().unwrap_or_default();
+        npy_data(
+            &mut self.file,
+            pending,
+            cols,
+            &self.name,
+            &mut cols_read,
+            |data| {
+                let n = data.len() / (8 * cols);
+                for (pos, buf) in bufs.iter_mut().enumerate() {
+                    gather(data, cols, idx[pos], scales[pos], buf);
+                    if bad[pos].is_none() {
+                        if let Some(j) = buf.iter().position(|y| !(y.abs() <= MAX_ABS_ACCEL_MPS2)) {
+                            let raw = value_at(data, cols, j, idx[pos]);
+                            bad[pos] = Some((row + j, raw));
+                        }
+                    }
+                }
+                if n > 0 {
+                    visit(&bufs);
+                }
+                row += n;
+            },
+        )?;
+        let mut t = cols_read.finish()?;
+        // The rate, as the reader finds it (a time column whose steps need the median
+        // check, or is also a channel, read again and kept for it).
+        let columns = t.columns.clone();
+        if let RateSpec::TimeColumn(c) = &self.opts.rate {
+            let tc = columns
+                .iter()
+                .position(|x| x == c)
+                .expect("checked on open");
+            if !matches!(&t.time_summary, Some((_, s)) if s.ok()) {
+                let mut col = Vec::with_capacity(rows);
+                self.reread_column(tc, &mut col)?;
+                t.values[tc] = Some(col);
+                t.time_summary = None;
+            }
+        }
+        let (rate_hz, rate_source) = rate_of(&t, &self.opts, &self.name)?;
+        t.values = vec![None; cols];
+        // Each channel's unit, then its range, in order.
+        let mut notes: Vec<String> = Vec::new();
+        for (pos, &i) in self.idx.iter().enumerate() {
+            let (scale, note) = unit_of(&columns[i], self.opts.unit, &self.name)?;
+            if !notes.contains(&note) {
+                notes.push(note);
+            }
+            if let Some((k, raw)) = bad[pos] {
+                return Err(RecordingError::TooLarge {
+                    path: self.name.clone(),
+                    at: format!("row {k}"),
+                    column: shorten(&columns[i]),
+                    text: raw.to_string(),
+                    value_mps2: raw * scale,
+                });
+            }
+        }
+        let checked = StreamInfo {
+            rate_hz,
+            rate_source,
+            unit_note: notes.join("; "),
+            channels: self.idx.iter().map(|&i| t.labels[i].clone()).collect(),
+        };
+        if self.expected.as_ref().is_some_and(|e| *e != checked) {
+            return Err(self.changed(format!(
+                "its time column gave {} Hz when opened, {} Hz when read",
+                self.expected.as_ref().map_or(0.0, |e| e.rate_hz),
+                checked.rate_hz
+            )));
+        }
+        self.check_unchanged()?;
+        self.checked = Some(checked);
+        Ok(())
+    }
+
+    /// Column `c` of every row, unscaled.
+    fn reread_column(&self, c: usize, out: &mut Vec<f64>) -> Result<(), RecordingError> {
+        self.read_rows(0, self.rows, &[c], &[1.0], &mut |_, chunk| {
+            out.extend_from_slice(&chunk[0])
+        })
+    }
+
+    /// Rows `start..end` of the selected channels, after the first pass.
+    fn reread(
+        &self,
+        start: usize,
+        end: usize,
+        visit: &mut dyn FnMut(usize, &[Vec<f64>]),
+    ) -> Result<(), RecordingError> {
+        self.read_rows(start, end, &self.idx, &self.scales, visit)
+    }
+
+    /// Rows `start..end` of columns `idx` scaled by `scales`, read at their offset in
+    /// chunks of [`STREAM_ROWS`] (a second thread reading the next chunk), to
+    /// `visit(first row, channels)`.
+    fn read_rows(
+        &self,
+        start: usize,
+        end: usize,
+        idx: &[usize],
+        scales: &[f64],
+        visit: &mut dyn FnMut(usize, &[Vec<f64>]),
+    ) -> Result<(), RecordingError> {
+        self.check_unchanged()?;
+        let cols = self.cols;
+        let row_bytes = 8 * cols;
+        let file = self.file.file();
+        let io_err = |source| RecordingError::Io {
+            path: self.name.clone(),
+            source,
+        };
+        std::thread::scope(|scope| {
+            let (tx, rx) = std::sync::mpsc::sync_channel::<(usize, std::io::Result<Vec<u8>>)>(2);
+            let (back, spare) = std::sync::mpsc::channel::<Vec<u8>>();
+            let data_start = self.data_start;
+            scope.spawn(move || {
+                let mut at = start;
+                while at < end {
+                    let n = STREAM_ROWS.min(end - at);
+                    let mut buf = spare.try_recv().unwrap_or_default();
+                    buf.resize(n * row_bytes, 0);
+                    let r = read_at(file, &mut buf, data_start + (at * row_bytes) as u64);
+                    let failed = r.is_err();
+                    if tx.send((at, r.map(|_| buf))).is_err() || failed {
+                        break;
+                    }
+                    at += n;
+                }
+            });
+            let mut bufs: Vec<Vec<f64>> = vec![Vec::new(); idx.len()];
+            let mut next = start;
+            for (at, data) in rx {
+                let data = data.map_err(|e| {
+                    if e.kind() == std::io::ErrorKind::UnexpectedEof {
+                        self.changed(format!(
+                            "it ends before row {}",
+                            at + STREAM_ROWS.min(end - at)
+                        ))
+                    } else {
+                        io_err(e)
+                    }
+                })?;
+                for (pos, buf) in bufs.iter_mut().enumerate() {
+                    gather(&data, cols, idx[pos], scales[pos], buf);
+                }
+                visit(at, &bufs);
+                next = at + data.len() / row_bytes;
+                let _ = back.send(data);
+            }
+            if next != end {
+                return Err(self.changed(format!("it could not be read to row {end}")));
+            }
+            Ok(())
+        })?;
+        self.check_unchanged()
+    }
+}
+
+/// Column `c` of the whole rows in `data` (`cols` per row), each value × `scale`, into
+/// `out` (cleared first).
+fn gather(data: &[u8], cols: usize, c: usize, scale: f64, out: &mut Vec<f64>) {
+    out.clear();
+    out.extend(
+        data.chunks_exact(8 * cols).map(|row| {
+            f64::from_le_bytes(row[8 * c..8 * c + 8].try_into().expect("8 bytes")) * scale
+        }),
+    );
+}
+
+/// Column `c` of row `r` of `data`, as stored.
+fn value_at(data: &[u8], cols: usize, r: usize, c: usize) -> f64 {
+    let at = 8 * (r * cols + c);
+    f64::from_le_bytes(data[at..at + 8].try_into().expect("8 bytes"))
+}
+
+/// Fills `buf` from `file` at `offset` (an error of kind `UnexpectedEof` if it ends
+/// first).
+fn read_at(file: &std::fs::File, buf: &mut [u8], offset: u64) -> std::io::Result<()> {
+    #[cfg(unix)]
+    {
+        std::os::unix::fs::FileExt::read_exact_at(file, buf, offset)
+    }
+    #[cfg(windows)]
+    {
+        let mut got = 0;
+        while got < buf.len() {
+            match std::os::windows::fs::FileExt::seek_read(
+                file,
+                &mut buf[got..],
+                offset + got as u64,
+            ) {
+                Ok(0) => return Err(std::io::ErrorKind::UnexpectedEof.into()),
+                Ok(n) => got += n,
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+                Err(e) => return Err(e),
+            }
+        }
+        Ok(())
+    }
 }
 
 #[cfg(test)]

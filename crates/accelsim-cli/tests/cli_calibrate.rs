@@ -274,3 +274,191 @@ fn gravity_is_the_default_site_or_the_recordings_metadata() {
         "{out}"
     );
 }
+
+/// `calibrate ARGS --stream MODE` in a fresh folder `dir/MODE`: exit status, stdout,
+/// stderr, and every file it wrote (name, bytes).
+fn run_streamed(
+    dir: &Path,
+    args: &[&str],
+    mode: &str,
+) -> (bool, String, String, Vec<(String, Vec<u8>)>) {
+    let d = dir.join(mode);
+    let _ = fs::remove_dir_all(&d);
+    fs::create_dir(&d).unwrap();
+    let o = common::run_in(&d, &[&["calibrate"], args, &["--stream", mode]].concat());
+    let mut files: Vec<(String, Vec<u8>)> = fs::read_dir(&d)
+        .unwrap()
+        .map(|e| {
+            let e = e.unwrap();
+            (
+                e.file_name().to_string_lossy().into_owned(),
+                fs::read(e.path()).unwrap(),
+            )
+        })
+        .collect();
+    files.sort();
+    (
+        o.status.success(),
+        common::text(&o.stdout),
+        common::text(&o.stderr),
+        files,
+    )
+}
+
+#[test]
+fn npy_read_again_for_each_pass_gives_the_same_bytes() {
+    // A long NPY recording is read again for each pass instead of kept (`--stream auto`,
+    // above 2·10⁷ rows); forced here on small files, it must give every output the
+    // in-memory path gives, byte for byte, and the same errors.
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let tumble = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/scenarios/tumble.toml");
+    let mut six = String::from("seed = 3\n");
+    for o in [
+        "0, 0, 0",
+        "180, 0, 0",
+        "90, 0, 0",
+        "-90, 0, 0",
+        "0, 90, 0",
+        "0, -90, 0",
+    ] {
+        six +=
+            &format!("\n[[segment]]\nkind = \"still\"\norientation = [{o}]\nduration = \"10 s\"\n");
+    }
+    fs::write(d.join("six.toml"), six).unwrap();
+    for (scenario, out) in [(tumble.to_str().unwrap(), "t.npy"), ("six.toml", "s.npy")] {
+        common::ok_in(
+            d,
+            &[
+                "simulate",
+                "ADXL335",
+                "--scenario",
+                scenario,
+                "--rate",
+                "200Hz",
+                "-o",
+                out,
+            ],
+        );
+    }
+    // A value out of range in the second column read, a NaN in the time column.
+    let t = fs::read(d.join("t.npy")).unwrap();
+    // Rows after the header (its length in bytes 8–9, format 1.0), four columns each.
+    let header = 10 + u16::from_le_bytes([t[8], t[9]]) as usize;
+    let mut bad = t.clone();
+    let at = header + 8 * (4 * 5000 + 2);
+    bad[at..at + 8].copy_from_slice(&2e9f64.to_le_bytes());
+    fs::write(d.join("big.npy"), &bad).unwrap();
+    let mut bad = t.clone();
+    let at = header + 8 * (4 * 7000);
+    bad[at..at + 8].copy_from_slice(&f64::NAN.to_le_bytes());
+    fs::write(d.join("nan.npy"), &bad).unwrap();
+    let outputs = ["-o", "p.toml", "--apply", "c.csv", "--plot", "p.png"];
+    let cases: Vec<Vec<&str>> = vec![
+        [
+            &[
+                "../t.npy", "--column", "1,2,3", "--units", "g", "--rate", "200Hz",
+            ][..],
+            &outputs,
+        ]
+        .concat(),
+        vec![
+            "../t.npy",
+            "--column",
+            "3,1,2",
+            "--units",
+            "g",
+            "--time-column",
+            "0",
+            "--json",
+        ],
+        vec![
+            "../t.npy",
+            "--column",
+            "1,2,3",
+            "--counts-per-g",
+            "1",
+            "--time-column",
+            "0",
+            "--threshold",
+            "2.5",
+            "--min-still",
+            "1s",
+            "--gravity",
+            "9.81",
+        ],
+        [
+            &[
+                "../s.npy", "--column", "1,2,3", "--units", "g", "--rate", "200Hz", "--method",
+                "six",
+            ][..],
+            &outputs,
+        ]
+        .concat(),
+        vec![
+            "../s.npy",
+            "--column",
+            "1,2,3",
+            "--units",
+            "g",
+            "--time-column",
+            "0",
+            "--method",
+            "six",
+            "--json",
+        ],
+        // Errors: the reader's (after the whole file), the detection's, the fit's.
+        vec![
+            "../big.npy",
+            "--column",
+            "1,2,3",
+            "--units",
+            "g",
+            "--rate",
+            "200Hz",
+            "--apply",
+            "c.csv",
+        ],
+        vec![
+            "../nan.npy",
+            "--column",
+            "1,2,3",
+            "--units",
+            "g",
+            "--time-column",
+            "0",
+        ],
+        vec!["../t.npy", "--column", "1,2,3", "--rate", "200Hz"],
+        vec!["../t.npy", "--column", "1,2,3", "--units", "g"],
+        vec![
+            "../t.npy", "--column", "1,2,3", "--units", "g", "--rate", "200Hz", "--window", "1000s",
+        ],
+        vec![
+            "../s.npy", "--column", "1,2,3", "--units", "g", "--rate", "200Hz", "-o", "p.toml",
+        ],
+    ];
+    let mut failed = Vec::new();
+    for (k, args) in cases.iter().enumerate() {
+        let memory = run_streamed(d, args, "never");
+        let reread = run_streamed(d, args, "always");
+        assert!(
+            !memory.2.contains("panicked") && !reread.2.contains("panicked"),
+            "{args:?}"
+        );
+        assert_eq!(memory.0, reread.0, "{args:?}: {}", reread.2);
+        assert_eq!(memory.1, reread.1, "{args:?}");
+        assert_eq!(memory.2, reread.2, "{args:?}");
+        assert!(memory.3 == reread.3, "{args:?}: files differ");
+        if !memory.0 {
+            failed.push(k);
+            assert!(
+                memory.3.is_empty(),
+                "{args:?}: a failed run wrote {:?}",
+                memory.3.len()
+            );
+        } else if args.contains(&"--apply") {
+            assert_eq!(memory.3.len(), 3, "{args:?}");
+        }
+    }
+    assert_eq!(failed, [5, 6, 7, 8, 9, 10]);
+}

@@ -1613,35 +1613,47 @@ impl NpyStream {
         let (rows, cols) = (self.rows, self.cols);
         let mut cols_read = NpyColumns::new(rows, cols, &self.name, &self.opts, true, false)?;
         let k = self.idx.len();
-        let mut bufs: Vec<Vec<f64>> = vec![Vec::new(); k];
         // Per channel, its first value out of range: (row, the value as read).
         let mut bad: Vec<Option<(usize, f64)>> = vec![None; k];
-        let mut row = 0;
-        let (idx, scales) = (&self.idx, &self.scales);
+        let (idx, scales, name) = (&self.idx, &self.scales, &self.name);
         let pending = self.pending.take().unwrap_or_default();
-        npy_data(
-            &mut self.file,
-            pending,
-            cols,
-            &self.name,
-            &mut cols_read,
-            |data| {
-                let n = data.len() / (8 * cols);
-                for (pos, buf) in bufs.iter_mut().enumerate() {
-                    gather(data, cols, idx[pos], scales[pos], buf);
-                    if bad[pos].is_none() {
-                        if let Some(j) = buf.iter().position(|y| !(y.abs() <= MAX_ABS_ACCEL_MPS2)) {
-                            let raw = value_at(data, cols, j, idx[pos]);
-                            bad[pos] = Some((row + j, raw));
+        let file = &mut self.file;
+        // The reader's loop (its own thread reading ahead) on a second thread, which also
+        // gathers and scales the channels; this one hands them on.
+        std::thread::scope(|scope| {
+            let (tx, rx) = std::sync::mpsc::sync_channel::<Vec<Vec<f64>>>(2);
+            let (back, spare) = std::sync::mpsc::channel::<Vec<Vec<f64>>>();
+            let bad = &mut bad;
+            let cols_read = &mut cols_read;
+            let producer = scope.spawn(move || {
+                let mut row = 0;
+                npy_data(file, pending, cols, name, cols_read, |data| {
+                    let n = data.len() / (8 * cols);
+                    if n == 0 {
+                        return;
+                    }
+                    let mut bufs = spare.try_recv().unwrap_or_else(|_| vec![Vec::new(); k]);
+                    for (pos, buf) in bufs.iter_mut().enumerate() {
+                        gather(data, cols, idx[pos], scales[pos], buf);
+                        if bad[pos].is_none() {
+                            if let Some(j) =
+                                buf.iter().position(|y| !(y.abs() <= MAX_ABS_ACCEL_MPS2))
+                            {
+                                bad[pos] = Some((row + j, value_at(data, cols, j, idx[pos])));
+                            }
                         }
                     }
-                }
-                if n > 0 {
-                    visit(&bufs);
-                }
-                row += n;
-            },
-        )?;
+                    // The receiver stops only when this thread does.
+                    let _ = tx.send(bufs);
+                    row += n;
+                })
+            });
+            for bufs in rx {
+                visit(&bufs);
+                let _ = back.send(bufs);
+            }
+            producer.join().expect("the reader does not panic")
+        })?;
         let mut t = cols_read.finish()?;
         // The rate, as the reader finds it (a time column whose steps need the median
         // check, or is also a channel, read again and kept for it).
@@ -1732,27 +1744,37 @@ impl NpyStream {
             source,
         };
         std::thread::scope(|scope| {
-            let (tx, rx) = std::sync::mpsc::sync_channel::<(usize, std::io::Result<Vec<u8>>)>(2);
-            let (back, spare) = std::sync::mpsc::channel::<Vec<u8>>();
+            type Part = (usize, std::io::Result<Vec<Vec<f64>>>);
+            let (tx, rx) = std::sync::mpsc::sync_channel::<Part>(2);
+            let (back, spare) = std::sync::mpsc::channel::<Vec<Vec<f64>>>();
             let data_start = self.data_start;
+            // A second thread reads each chunk and gathers its channels.
             scope.spawn(move || {
                 let mut at = start;
+                let mut data = Vec::new();
                 while at < end {
                     let n = STREAM_ROWS.min(end - at);
-                    let mut buf = spare.try_recv().unwrap_or_default();
-                    buf.resize(n * row_bytes, 0);
-                    let r = read_at(file, &mut buf, data_start + (at * row_bytes) as u64);
+                    data.resize(n * row_bytes, 0);
+                    let r =
+                        read_at(file, &mut data, data_start + (at * row_bytes) as u64).map(|_| {
+                            let mut bufs = spare
+                                .try_recv()
+                                .unwrap_or_else(|_| vec![Vec::new(); idx.len()]);
+                            for (pos, buf) in bufs.iter_mut().enumerate() {
+                                gather(&data, cols, idx[pos], scales[pos], buf);
+                            }
+                            bufs
+                        });
                     let failed = r.is_err();
-                    if tx.send((at, r.map(|_| buf))).is_err() || failed {
+                    if tx.send((at, r)).is_err() || failed {
                         break;
                     }
                     at += n;
                 }
             });
-            let mut bufs: Vec<Vec<f64>> = vec![Vec::new(); idx.len()];
             let mut next = start;
-            for (at, data) in rx {
-                let data = data.map_err(|e| {
+            for (at, bufs) in rx {
+                let bufs = bufs.map_err(|e| {
                     if e.kind() == std::io::ErrorKind::UnexpectedEof {
                         self.changed(format!(
                             "it ends before row {}",
@@ -1762,12 +1784,9 @@ impl NpyStream {
                         io_err(e)
                     }
                 })?;
-                for (pos, buf) in bufs.iter_mut().enumerate() {
-                    gather(&data, cols, idx[pos], scales[pos], buf);
-                }
                 visit(at, &bufs);
-                next = at + data.len() / row_bytes;
-                let _ = back.send(data);
+                next = at + bufs.first().map_or(0, |b| b.len());
+                let _ = back.send(bufs);
             }
             if next != end {
                 return Err(self.changed(format!("it could not be read to row {end}")));
@@ -1962,6 +1981,128 @@ mod tests {
             let e = read_bytes(&v, "x.npy", &opts).unwrap_err().to_string();
             assert!(e.contains("needs 9600000 bytes of data"), "{cut}: {e}");
         }
+    }
+
+    #[test]
+    fn npy_stream_reads_and_refuses_what_read_does() {
+        // 200 000 rows × 5 columns (t, three axes in g, one unused): several chunks.
+        let rows = 200_000usize;
+        let mut b = Vec::new();
+        crate::io::output::write_npy_header(&mut b, rows as u64, 5).unwrap();
+        let mut x = 0.3f64;
+        for r in 0..rows {
+            x = (x * 9301.0 + 0.4913).fract();
+            for v in [r as f64 / 500.0, x - 0.5, 1.0 - x, x * 0.37, 7.0] {
+                b.extend_from_slice(&v.to_le_bytes());
+            }
+        }
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("s.npy");
+        let opts = |rate: RateSpec, unit: ColumnUnit| ReadOptions {
+            columns: vec!["3".into(), "1".into(), "2".into()],
+            rate,
+            unit,
+        };
+        let good = [
+            opts(RateSpec::TimeColumn("0".into()), ColumnUnit::G),
+            opts(RateSpec::Hz(500.0), ColumnUnit::Counts { per_g: 1000.0 }),
+        ];
+        std::fs::write(&path, &b).unwrap();
+        for o in &good {
+            let rec = read(&path, o).unwrap();
+            let mut s = NpyStream::open(&path, o).unwrap();
+            let mut got: Vec<Vec<f64>> = vec![Vec::new(); 3];
+            s.read(0, rows, &mut |c| {
+                for (g, c) in got.iter_mut().zip(c) {
+                    g.extend_from_slice(c);
+                }
+            })
+            .unwrap();
+            let info = s.info().unwrap().clone();
+            assert_eq!(info.rate_hz, rec.rate_hz);
+            assert_eq!(info.rate_source, rec.rate_source);
+            assert_eq!(info.unit_note, rec.unit_note);
+            let names: Vec<String> = rec.channels.iter().map(|c| c.name.clone()).collect();
+            assert_eq!(info.channels, names);
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            for (g, c) in got.iter().zip(&rec.channels) {
+                assert_eq!(bits(g), bits(&c.samples_mps2));
+            }
+            // A later pass, part of the record (several chunks, not at their bounds).
+            let (from, to) = (70_001, 199_999);
+            let mut part: Vec<f64> = Vec::new();
+            s.read(from, to, &mut |c| part.extend_from_slice(&c[1]))
+                .unwrap();
+            assert_eq!(bits(&part), bits(&rec.channels[1].samples_mps2[from..to]));
+        }
+        // Every error of the reader, the same from the stream's first pass (or its open).
+        let set = |b: &mut Vec<u8>, row: usize, col: usize, v: f64| {
+            let at = b.len() - 8 * 5 * rows + 8 * (5 * row + col);
+            b[at..at + 8].copy_from_slice(&v.to_le_bytes());
+        };
+        let mut cases: Vec<(Vec<u8>, ReadOptions)> = Vec::new();
+        let mut v = b.clone();
+        set(&mut v, 150_000, 4, f64::NAN);
+        cases.push((v, good[0].clone()));
+        // Out of range in two channels: the first channel's is reported, though later.
+        let mut v = b.clone();
+        set(&mut v, 190_000, 3, 2e11);
+        set(&mut v, 10_000, 1, -3e11);
+        cases.push((v.clone(), good[0].clone()));
+        cases.push((v, good[1].clone()));
+        let mut v = b.clone();
+        set(&mut v, 5, 0, 0.008);
+        cases.push((v, good[0].clone()));
+        let mut v = b.clone();
+        set(&mut v, 100_000, 0, 200.0015);
+        cases.push((v, good[0].clone()));
+        for cut in [b.len() - 8, b.len() - 40, b.len() + 8, b.len() + 4_000_000] {
+            let mut v = b.clone();
+            v.resize(cut, 0);
+            cases.push((v, good[0].clone()));
+        }
+        cases.push((b.clone(), opts(RateSpec::Auto, ColumnUnit::G)));
+        cases.push((b.clone(), opts(RateSpec::Hz(500.0), ColumnUnit::FromName)));
+        cases.push((
+            b.clone(),
+            opts(RateSpec::TimeColumn("9".into()), ColumnUnit::G),
+        ));
+        for (k, (bytes, o)) in cases.iter().enumerate() {
+            std::fs::write(&path, bytes).unwrap();
+            let want = read(&path, o)
+                .err()
+                .unwrap_or_else(|| panic!("case {k}: read"))
+                .to_string();
+            let got = NpyStream::open(&path, o)
+                .and_then(|mut s| s.read(0, rows, &mut |_| {}))
+                .err()
+                .unwrap_or_else(|| panic!("case {k}: stream"))
+                .to_string();
+            assert_eq!(got, want, "case {k}");
+        }
+        // A file that changes between passes: an error, not a wrong answer.
+        std::fs::write(&path, &b).unwrap();
+        let mut s = NpyStream::open(&path, &good[1]).unwrap();
+        s.read(0, rows, &mut |_| {}).unwrap();
+        let f = std::fs::OpenOptions::new()
+            .append(true)
+            .open(&path)
+            .unwrap();
+        std::io::Write::write_all(&mut &f, &[0u8; 40]).unwrap();
+        let e = s.read(0, 10, &mut |_| {}).unwrap_err();
+        assert!(matches!(e, RecordingError::Changed { .. }), "{e}");
+        assert!(
+            e.to_string().contains("changed while it was being read"),
+            "{e}"
+        );
+        // Same size, new content (and modification time).
+        std::fs::write(&path, &b).unwrap();
+        let mut s = NpyStream::open(&path, &good[1]).unwrap();
+        s.read(0, rows, &mut |_| {}).unwrap();
+        let f = std::fs::OpenOptions::new().write(true).open(&path).unwrap();
+        f.set_modified(std::time::SystemTime::UNIX_EPOCH).unwrap();
+        let e = s.read(5, 10, &mut |_| {}).unwrap_err();
+        assert!(matches!(e, RecordingError::Changed { .. }), "{e}");
     }
 
     #[test]

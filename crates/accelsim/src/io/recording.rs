@@ -1636,8 +1636,9 @@ impl NpyStream {
                     for (pos, buf) in bufs.iter_mut().enumerate() {
                         gather(data, cols, idx[pos], scales[pos], buf);
                         if bad[pos].is_none() {
-                            if let Some(j) =
-                                buf.iter().position(|y| !(y.abs() <= MAX_ABS_ACCEL_MPS2))
+                            if let Some(j) = buf
+                                .iter()
+                                .position(|y| !(y.is_finite() && y.abs() <= MAX_ABS_ACCEL_MPS2))
                             {
                                 bad[pos] = Some((row + j, value_at(data, cols, j, idx[pos])));
                             }

@@ -121,12 +121,13 @@ enum Record<'a> {
     File(&'a mut NpyFile),
 }
 
-/// Whether `path` starts with the NPY magic (false if it cannot be read: the reader then
-/// says why).
+/// Whether `path` is a regular file (which can be read again; not a pipe) starting with
+/// the NPY magic (false if it cannot be read: the reader then says why).
 fn is_npy(path: &std::path::Path) -> bool {
     use std::io::Read;
     let mut magic = [0u8; 6];
-    std::fs::File::open(path)
+    std::fs::metadata(path).is_ok_and(|m| m.is_file())
+        && std::fs::File::open(path)
         .and_then(|mut f| f.read_exact(&mut magic))
         .is_ok()
         && &magic == b"\x93NUMPY"

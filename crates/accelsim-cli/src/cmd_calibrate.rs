@@ -128,8 +128,8 @@ fn is_npy(path: &std::path::Path) -> bool {
     let mut magic = [0u8; 6];
     std::fs::metadata(path).is_ok_and(|m| m.is_file())
         && std::fs::File::open(path)
-        .and_then(|mut f| f.read_exact(&mut magic))
-        .is_ok()
+            .and_then(|mut f| f.read_exact(&mut magic))
+            .is_ok()
         && &magic == b"\x93NUMPY"
 }
 

@@ -1415,10 +1415,10 @@ pub struct StreamInfo {
 }
 
 /// Rows per read of an [`NpyStream`] after its first pass.
-const STREAM_ROWS: usize = 1 << 16;
+const STREAM_ROWS: usize = 1 << 14;
 
 /// An NPY recording read again from the file for each pass instead of kept: memory is a
-/// few chunks of 64 Ki rows, whatever the file's length (for an analysis that needs
+/// few chunks of 16 Ki rows, whatever the file's length (for an analysis that needs
 /// several passes over a record too large to hold, e.g. `accelsim calibrate` of 10⁸
 /// samples).
 ///
@@ -1633,15 +1633,13 @@ impl NpyStream {
                         return;
                     }
                     let mut bufs = spare.try_recv().unwrap_or_else(|_| vec![Vec::new(); k]);
-                    for (pos, buf) in bufs.iter_mut().enumerate() {
-                        gather(data, cols, idx[pos], scales[pos], buf);
-                        if bad[pos].is_none() {
-                            if let Some(j) = buf
-                                .iter()
-                                .position(|y| !(y.is_finite() && y.abs() <= MAX_ABS_ACCEL_MPS2))
-                            {
-                                bad[pos] = Some((row + j, value_at(data, cols, j, idx[pos])));
-                            }
+                    gather(data, cols, idx, scales, &mut bufs);
+                    for (pos, buf) in bufs.iter().enumerate() {
+                        let out = |y: &f64| !(y.is_finite() && y.abs() <= MAX_ABS_ACCEL_MPS2);
+                        // One test of the whole chunk, then the first value out of range.
+                        if bad[pos].is_none() && buf.iter().fold(false, |b, y| b | out(y)) {
+                            let j = buf.iter().position(out).expect("one is out of range");
+                            bad[pos] = Some((row + j, value_at(data, cols, j, idx[pos])));
                         }
                     }
                     // The receiver stops only when this thread does.
@@ -1761,9 +1759,7 @@ impl NpyStream {
                             let mut bufs = spare
                                 .try_recv()
                                 .unwrap_or_else(|_| vec![Vec::new(); idx.len()]);
-                            for (pos, buf) in bufs.iter_mut().enumerate() {
-                                gather(&data, cols, idx[pos], scales[pos], buf);
-                            }
+                            gather(&data, cols, idx, scales, &mut bufs);
                             bufs
                         });
                     let failed = r.is_err();
@@ -1798,15 +1794,37 @@ impl NpyStream {
     }
 }
 
-/// Column `c` of the whole rows in `data` (`cols` per row), each value × `scale`, into
-/// `out` (cleared first).
-fn gather(data: &[u8], cols: usize, c: usize, scale: f64, out: &mut Vec<f64>) {
-    out.clear();
-    out.extend(
-        data.chunks_exact(8 * cols).map(|row| {
-            f64::from_le_bytes(row[8 * c..8 * c + 8].try_into().expect("8 bytes")) * scale
-        }),
-    );
+/// Columns `idx` of the whole rows in `data` (`cols` per row), each value × its scale,
+/// into `bufs` (one per column, resized to the rows): three columns in one loop over the
+/// rows (each row's bytes read once), others one column at a time.
+fn gather(data: &[u8], cols: usize, idx: &[usize], scales: &[f64], bufs: &mut [Vec<f64>]) {
+    let n = data.len() / (8 * cols);
+    let row = 8 * cols;
+    let value =
+        |r: &[u8], c: usize| f64::from_le_bytes(r[8 * c..8 * c + 8].try_into().expect("8 bytes"));
+    for b in bufs.iter_mut() {
+        b.resize(n, 0.0);
+    }
+    if let ([c0, c1, c2], [s0, s1, s2], [b0, b1, b2]) = (idx, scales, &mut *bufs) {
+        let (c0, c1, c2) = (*c0, *c1, *c2);
+        assert!(c0 < cols && c1 < cols && c2 < cols);
+        let rows = data.chunks_exact(row);
+        for (((r, x), y), z) in rows
+            .zip(b0.iter_mut())
+            .zip(b1.iter_mut())
+            .zip(b2.iter_mut())
+        {
+            *x = value(r, c0) * s0;
+            *y = value(r, c1) * s1;
+            *z = value(r, c2) * s2;
+        }
+        return;
+    }
+    for ((&c, &s), b) in idx.iter().zip(scales).zip(bufs.iter_mut()) {
+        for (r, x) in data.chunks_exact(row).zip(b.iter_mut()) {
+            *x = value(r, c) * s;
+        }
+    }
 }
 
 /// Column `c` of row `r` of `data`, as stored.

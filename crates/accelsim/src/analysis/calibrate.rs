@@ -934,10 +934,15 @@ pub fn detect_still_reread<R: Reread + ?Sized>(
             let c = cols.rows(0, 1).next().expect("a chunk has a sample");
             SumsStream::new(l, c, 0, ([0.0; 3], [0.0; 3]), true)
         });
+        // Every value finite (one test of the chunk), else the first that is not, in
+        // time then axis order, found by the stream's check.
+        let [x, y, z] = cols.0;
+        let finite = |v: &[f64]| v.iter().fold(true, |ok, a| ok & a.is_finite());
+        let check = !(finite(x) && finite(y) && finite(z));
         let rows = cols.rows(0, cols.len());
         if let Err(e) = s.push(
             rows,
-            true,
+            check,
             Some(&mut checkpoints),
             |_| true,
             |b| first.visit(b),

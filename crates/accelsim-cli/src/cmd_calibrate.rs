@@ -81,16 +81,12 @@ pub struct Args {
     /// Print the report as JSON (the library's `CalibrationReport`) instead of text.
     #[arg(long)]
     json: bool,
-    /// NPY input: read the file again for each pass instead of keeping its columns
-    /// (auto: above STREAM_ABOVE rows). The same outputs either way (for tests and
-    /// benchmarks).
+    /// NPY input: read the file again for each pass instead of keeping its columns (auto, always:
+    /// a regular NPY file with three columns chosen; never: keep them). The same outputs
+    /// either way (for tests and benchmarks).
     #[arg(long, hide = true, default_value = "auto", value_parser = ["auto", "always", "never"])]
     stream: String,
 }
-
-/// NPY recordings of more rows than this are read again for each pass rather than kept
-/// (3 columns × 8 B × 2·10⁷ = 480 MB kept below it).
-const STREAM_ABOVE: usize = 20_000_000;
 
 /// How to choose the columns, for the reader's errors.
 const COLUMN_HINT: &str = "choose the x,y,z columns with --column X,Y,Z";
@@ -173,7 +169,9 @@ pub fn run(a: Args) -> Result<()> {
     if a.stream != "never" && is_npy(&a.file) {
         let npy = NpyStream::open(&a.file, &options)
             .map_err(|e| crate::args::recording_error(e, COLUMN_HINT))?;
-        if npy.channels() == 3 && (a.stream == "always" || npy.len() > STREAM_ABOVE) {
+        // Read again for each pass, whatever its length: from the page cache that costs
+        // less than keeping the columns (their page faults), from 10⁶ samples up (BENCHMARKS).
+        if npy.channels() == 3 {
             return run_reread(&a, NpyFile(npy), g, g_source, still, method);
         }
     }

@@ -307,9 +307,9 @@ fn run_streamed(
 
 #[test]
 fn npy_read_again_for_each_pass_gives_the_same_bytes() {
-    // A long NPY recording is read again for each pass instead of kept (`--stream auto`,
-    // above 2·10⁷ rows); forced here on small files, it must give every output the
-    // in-memory path gives, byte for byte, and the same errors.
+    // An NPY recording is read again for each pass instead of kept (`--stream auto`); it
+    // must give every output the in-memory path (`--stream never`, as for CSV) gives, byte
+    // for byte, and the same errors.
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let tumble = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/scenarios/tumble.toml");

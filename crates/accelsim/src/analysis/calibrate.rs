@@ -46,6 +46,12 @@
 //! reports start and end (end exclusive) indices, sample count n, the mean vector and each
 //! axis's sample standard deviation σ_i (noise).
 //!
+//! A record too large to hold ([`Reread`]: read again from storage for each pass) gives the
+//! same windows bit for bit through [`detect_still_reread`]: the whole record once (v_min,
+//! each 4096-position block's range of v_k, the prefix sums at every 4096th sample), the
+//! blocks that straddle the threshold again, then the windows twice (means, then σ about
+//! them); memory O(L + n/4096 + windows).
+//!
 //! ## Six-position closed form ([`six_position`])
 //!
 //! IEEE Std 1293-2018 (linear accelerometers, multipoint tumble test) and Titterton &

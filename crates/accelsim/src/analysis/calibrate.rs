@@ -540,7 +540,7 @@ pub fn detect_still<S: Samples + ?Sized>(
     // Pass 1: every sample finite, v_min, and each block's range of v_k.
     let mut first = FirstPass::new(n, l);
     if let Some(c) = samples.rows(0, n).next() {
-        let mut stream = SumsStream::new(l, c, 0, ([0.0; 3], [0.0; 3]), true);
+        let mut stream = SumsStream::new(l, c, 0, ([0.0; 3], [0.0; 3]));
         stream.push(samples.rows(0, n), true, None, |_| true, |s| first.visit(s))?;
         stream.finish(|s| first.visit(s));
     }
@@ -621,51 +621,51 @@ type Prefix = ([f64; 3], [f64; 3]);
 /// positions at a time (blocks start at multiples of [`BLOCK`]), as the samples from
 /// sample `from` on are pushed: with S1, S2 the prefix sums of (a − c) and (a − c)² (c
 /// the record's first sample, for precision), a = S1[p+L] − S1[p], b = S2[p+L] − S2[p].
-/// Only the last L + 1 prefix sums are kept (a ring). Started at `from` = 0 with zero
+/// Only the prefix sums of the current block and the L after it are kept (per axis, so
+/// that a and b of a block are one loop of subtractions). Started at `from` = 0 with zero
 /// sums, or again at a multiple of [`BLOCK`] with the prefix sums there (the same
 /// additions from there on: the same bits).
 struct SumsStream {
     l: usize,
     c: [f64; 3],
-    ring: Vec<Prefix>,
-    s: Prefix,
-    /// Ring slot of the last prefix j (after j samples): j mod (L + 1).
-    w: usize,
+    /// S1 and S2 per axis, prefixes `base ..` (`m` of them), room for BLOCK + L.
+    p1: [Vec<f64>; 3],
+    p2: [Vec<f64>; 3],
+    m: usize,
     /// Index of the next sample.
     k: usize,
-    from: usize,
     sums: SumsBlock,
-    /// Whether the current block's sums are wanted.
-    store: bool,
 }
 
 impl SumsStream {
-    fn new(l: usize, c: [f64; 3], from: usize, at: Prefix, store: bool) -> SumsStream {
-        let mut ring = vec![([0.0f64; 3], [0.0f64; 3]); l + 1];
-        let w = from % (l + 1);
-        ring[w] = at;
+    fn new(l: usize, c: [f64; 3], from: usize, at: Prefix) -> SumsStream {
+        let room = BLOCK + l;
+        let mut p1: [Vec<f64>; 3] = std::array::from_fn(|_| vec![0.0; room]);
+        let mut p2: [Vec<f64>; 3] = std::array::from_fn(|_| vec![0.0; room]);
+        for i in 0..3 {
+            p1[i][0] = at.0[i];
+            p2[i][0] = at.1[i];
+        }
         SumsStream {
             l,
             c,
-            ring,
-            s: at,
-            w,
+            p1,
+            p2,
+            m: 1,
             k: from,
-            from,
             sums: SumsBlock {
                 first: from,
                 len: 0,
                 a: std::array::from_fn(|_| vec![0.0; BLOCK]),
                 b: std::array::from_fn(|_| vec![0.0; BLOCK]),
             },
-            store,
         }
     }
 
     /// Pushes the next samples. `check`: refuse a non-finite sample (the first in time,
     /// then axis, order). `checkpoints`: gets the prefix sums after every multiple of
-    /// [`BLOCK`] samples. `wanted(block)`: whether the sums of that block are used (if
-    /// not, `visit` sees only its `first` and `len`).
+    /// [`BLOCK`] samples past the first block. `wanted(block)`: whether the sums of that
+    /// block are used (if not, `visit` sees only its `first` and `len`).
     #[inline]
     fn push(
         &mut self,
@@ -676,17 +676,14 @@ impl SumsStream {
         mut visit: impl FnMut(&SumsBlock),
     ) -> Result<(), CalibError> {
         let (l, c) = (self.l, self.c);
-        let start = self.from + l;
-        let (mut s1, mut s2) = self.s;
-        let mut w = self.w;
-        let mut k = self.k;
-        let mut store = self.store;
-        let ring = &mut self.ring;
-        let sums = &mut self.sums;
+        let room = BLOCK + l;
+        let mut m = self.m;
+        let mut s1 = [self.p1[0][m - 1], self.p1[1][m - 1], self.p1[2][m - 1]];
+        let mut s2 = [self.p2[0][m - 1], self.p2[1][m - 1], self.p2[2][m - 1]];
         for a in rows {
             if check {
-                if let Err(e) = finite_row(k, &a) {
-                    (self.s, self.w, self.k, self.store) = ((s1, s2), w, k, store);
+                if let Err(e) = finite_row(self.k, &a) {
+                    self.m = m;
                     return Err(e);
                 }
             }
@@ -694,44 +691,60 @@ impl SumsStream {
                 let d = a[i] - c[i];
                 s1[i] += d;
                 s2[i] += d * d;
+                self.p1[i][m] = s1[i];
+                self.p2[i][m] = s2[i];
             }
-            w = if w == l { 0 } else { w + 1 };
-            if k + 1 >= start {
-                // Prefix k + 1 − L sits in the slot after prefix k + 1's.
-                let (o1, o2) = ring[if w == l { 0 } else { w + 1 }];
-                let j = sums.len;
-                if store {
-                    for i in 0..3 {
-                        sums.a[i][j] = s1[i] - o1[i];
-                        sums.b[i][j] = s2[i] - o2[i];
-                    }
+            m += 1;
+            self.k += 1;
+            if m == room {
+                // Every position of the block has its two prefixes.
+                self.block(BLOCK, &wanted, &mut visit);
+                if let Some(cp) = checkpoints.as_deref_mut() {
+                    cp.push((
+                        std::array::from_fn(|i| self.p1[i][BLOCK]),
+                        std::array::from_fn(|i| self.p2[i][BLOCK]),
+                    ));
                 }
-                sums.len += 1;
-                if sums.len == BLOCK {
-                    visit(sums);
-                    sums.first += BLOCK;
-                    sums.len = 0;
-                    store = wanted(sums.first / BLOCK);
+                for i in 0..3 {
+                    self.p1[i].copy_within(BLOCK..room, 0);
+                    self.p2[i].copy_within(BLOCK..room, 0);
                 }
-            }
-            ring[w] = (s1, s2);
-            k += 1;
-            if let Some(cp) = checkpoints.as_deref_mut() {
-                if k % BLOCK == 0 {
-                    cp.push((s1, s2));
-                }
+                m = l;
+                self.sums.first += BLOCK;
             }
         }
-        (self.s, self.w, self.k, self.store) = ((s1, s2), w, k, store);
+        self.m = m;
         Ok(())
     }
 
+    /// a and b of the first `len` positions of the prefixes held, then `visit`.
+    fn block(
+        &mut self,
+        len: usize,
+        wanted: impl Fn(usize) -> bool,
+        mut visit: impl FnMut(&SumsBlock),
+    ) {
+        let l = self.l;
+        self.sums.len = len;
+        if wanted(self.sums.first / BLOCK) {
+            for i in 0..3 {
+                let (p1, p2) = (&self.p1[i], &self.p2[i]);
+                let (a, b) = (&mut self.sums.a[i][..len], &mut self.sums.b[i][..len]);
+                for (j, (a, b)) in a.iter_mut().zip(b.iter_mut()).enumerate() {
+                    *a = p1[j + l] - p1[j];
+                    *b = p2[j + l] - p2[j];
+                }
+            }
+        }
+        visit(&self.sums);
+    }
+
     /// Visits the last, partial block.
-    fn finish(&mut self, mut visit: impl FnMut(&SumsBlock)) {
-        if self.sums.len > 0 {
-            visit(&self.sums);
-            self.sums.first += self.sums.len;
-            self.sums.len = 0;
+    fn finish(&mut self, visit: impl FnMut(&SumsBlock)) {
+        if self.m > self.l {
+            self.block(self.m - self.l, |_| true, visit);
+            self.sums.first += self.m - self.l;
+            self.m = self.l;
         }
     }
 }
@@ -820,7 +833,7 @@ fn still_spans<S: Samples + ?Sized>(
         return Ok(Vec::new());
     };
     let wanted = |block: usize| blocks.get(block).is_some_and(|&b| !decided(threshold, b));
-    let mut stream = SumsStream::new(l, c, 0, ([0.0; 3], [0.0; 3]), wanted(0));
+    let mut stream = SumsStream::new(l, c, 0, ([0.0; 3], [0.0; 3]));
     let mut builder = Spans::new(l, threshold);
     let mut visit = |sums: &SumsBlock| {
         builder.block(sums.first, sums.len, blocks[sums.first / BLOCK], Some(sums));
@@ -938,7 +951,7 @@ pub fn detect_still_reread<R: Reread + ?Sized>(
         }
         let s = stream.get_or_insert_with(|| {
             let c = cols.rows(0, 1).next().expect("a chunk has a sample");
-            SumsStream::new(l, c, 0, ([0.0; 3], [0.0; 3]), true)
+            SumsStream::new(l, c, 0, ([0.0; 3], [0.0; 3]))
         });
         // Every value finite (one test of the chunk), else the first that is not, in
         // time then axis order, found by the stream's check.
@@ -1012,7 +1025,7 @@ fn still_spans_reread<R: Reread + ?Sized>(
             next += 1;
         }
         let last = (end * BLOCK).min(positions);
-        let mut stream = SumsStream::new(l, c, first, checkpoints[b], true);
+        let mut stream = SumsStream::new(l, c, first, checkpoints[b]);
         let mut visit =
             |s: &SumsBlock| builder.block(s.first, s.len, blocks[s.first / BLOCK], Some(s));
         read_all(src, first, last + l - 1, &mut |cols| {

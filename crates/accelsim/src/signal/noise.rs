@@ -517,8 +517,8 @@ impl SlowAxis {
     /// (those whose interval m divides i: with m a power of two and the terms sorted by m,
     /// a prefix of the list) advance, and the slope changes by each one's change, in term
     /// order (a due term's value is unchanged at its own instant: the interpolation reaches
-    /// `next`). Every [`RESYNC`] samples the total and slope are recomputed exactly from
-    /// the terms, so rounding cannot accumulate. The work is done a piece of [`FILL_PIECE`]
+    /// `next`). Every 4096 samples the total and slope are recomputed exactly from
+    /// the terms, so rounding cannot accumulate. The work is done a piece of 4096
     /// samples at a time, in two passes: each term's updates in the piece (its draws in one
     /// loop, its own stream), then the samples, applying the recorded changes at each
     /// instant — the same operations in the same order as one sample at a time, so the

@@ -88,15 +88,7 @@ fn engine(c: &mut Criterion) {
     // random walk (3 µg·√Hz), the 32 kΩ · 0.1 µF output filter, a temperature ramp with the
     // worst-case tempcos, saturation, and 12-bit ADC quantisation at Vs = 3 V.
     {
-        let spec = catalog::get("ADXL335")
-            .expect("parses")
-            .expect("in catalog");
-        let mut params = derive(&spec, Convention::Datasheet);
-        for n in params.slow_noise.iter_mut() {
-            n.instability_floor_mps2 = 40e-6 * 9.80665;
-            n.instability_band_s = (1.0, 1000.0);
-            n.random_walk_mps2_rthz = 3e-6 * 9.80665;
-        }
+        let params = full_chain_params();
         let part = Part::new(&params, Instance::Worst);
         let still = Still::new(Orientation::default(), GRAVITY_MPS2);
         let cfg = SimConfig {
@@ -219,35 +211,21 @@ fn engine(c: &mut Criterion) {
     // one Xoshiro256++ stream per axis as in the engine, scaled by σ and stored; the ratio
     // engine / baseline is the model's own overhead.
     let sigma = black_box([2.0e-2, 2.0e-2, 2.5e-2]);
-    let [mut r0, mut r1, mut r2]: [StreamRng; 3] =
-        [0, 1, 2].map(|axis| stream(0, 0, axis, Process::WhiteNoise));
+    let mut white: [StreamRng; 3] = [0, 1, 2].map(|axis| stream(0, 0, axis, Process::WhiteNoise));
     // Baseline of the full chain: every random number it draws, 3 white-noise normals per
     // sample and the slow terms' (bias instability and random walk of the full chain above,
     // `SlowAxis::draws_per_sample` per axis: 0.357 at 1 kHz), the slow ones from a stream
     // of their own per axis, as the chain draws them.
     let slow_draws: usize = {
-        let spec = catalog::get("ADXL335")
-            .expect("parses")
-            .expect("in catalog");
-        let mut params = derive(&spec, Convention::Datasheet);
-        let n = &mut params.slow_noise[0];
-        n.instability_floor_mps2 = 40e-6 * 9.80665;
-        n.instability_band_s = (1.0, 1000.0);
-        n.random_walk_mps2_rthz = 3e-6 * 9.80665;
-        let axis = SlowAxis::new(n, 0, 0, 0, 1.0 / RATE_HZ, 2.0e-2 * 2.0e-2);
+        let n = full_chain_params().slow_noise[0];
+        let axis = SlowAxis::new(&n, 0, 0, 0, 1.0 / RATE_HZ, 2.0e-2 * 2.0e-2);
         (axis.draws_per_sample() * CHUNK as f64).round() as usize
     };
     let mut slow: [StreamRng; 3] = [0, 1, 2].map(|axis| stream(0, 0, axis, Process::RandomWalk));
     let mut slow_buf = vec![0.0f64; slow_draws];
     g.bench_function("baseline_rng_full_chain_draws", |b| {
         b.iter(|| {
-            for slot in black_box(&mut buf[..]).iter_mut() {
-                *slot = [
-                    sigma[0] * normal(&mut r0),
-                    sigma[1] * normal(&mut r1),
-                    sigma[2] * normal(&mut r2),
-                ];
-            }
+            three_normals(black_box(&mut buf[..]), sigma, &mut white);
             for rng in slow.iter_mut() {
                 for v in black_box(&mut slow_buf[..]).iter_mut() {
                     *v = normal(rng);
@@ -259,17 +237,38 @@ fn engine(c: &mut Criterion) {
     });
     g.bench_function("baseline_rng_3normals", |b| {
         b.iter(|| {
-            for slot in black_box(&mut buf[..]).iter_mut() {
-                *slot = [
-                    sigma[0] * normal(&mut r0),
-                    sigma[1] * normal(&mut r1),
-                    sigma[2] * normal(&mut r2),
-                ];
-            }
+            three_normals(black_box(&mut buf[..]), sigma, &mut white);
             black_box(&buf);
         })
     });
     g.finish();
+}
+
+/// The ADXL335 of the full-chain benchmark: its datasheet figures with bias instability
+/// (40 µg floor over 1–1000 s) and random walk (3 µg·√Hz) on every axis.
+fn full_chain_params() -> accelsim::model::params::Params {
+    let spec = catalog::get("ADXL335")
+        .expect("parses")
+        .expect("in catalog");
+    let mut params = derive(&spec, Convention::Datasheet);
+    for n in params.slow_noise.iter_mut() {
+        n.instability_floor_mps2 = 40e-6 * 9.80665;
+        n.instability_band_s = (1.0, 1000.0);
+        n.random_walk_mps2_rthz = 3e-6 * 9.80665;
+    }
+    params
+}
+
+/// Three scaled standard normals per sample, one stream per axis, interleaved.
+#[inline(always)]
+fn three_normals(buf: &mut [Sample], sigma: [f64; 3], [r0, r1, r2]: &mut [StreamRng; 3]) {
+    for slot in buf.iter_mut() {
+        *slot = [
+            sigma[0] * normal(r0),
+            sigma[1] * normal(r1),
+            sigma[2] * normal(r2),
+        ];
+    }
 }
 
 #[inline(always)]

@@ -4,6 +4,7 @@
 # /dev/null (no write cost), interleaved so every case sees the same machine load.
 #
 #   bash bench/threads.sh                    # 24 h at 1 kHz (86.4 M samples, 2.76 GB NPY), REPS=3
+#   (prints each case's median and fastest wall time, and the speed-ups of both)
 #   DUR=6h REPS=5 bash bench/threads.sh
 #   CASES="t1-new t2-new" bash bench/threads.sh   # a subset
 #
@@ -76,9 +77,15 @@ for line in open(sys.argv[1]):
     rows.setdefault(c, []).append((float(w), float(cpu)))
 n = int(sys.argv[2])
 med = {c: statistics.median(w for w, _ in v) for c, v in rows.items()}
-print(f"{'case':12} {'median s':>9} {'M samples/s':>12} {'median CPU s':>13}  speed-up over t1")
+low = {c: min(w for w, _ in v) for c, v in rows.items()}
+# The median is what a run meets on this machine as it is; the fastest of the runs is the
+# nearest to an unloaded machine (a second thread needs a second free core, so other
+# users' work cuts the two-thread runs more than the one-thread ones).
+print(f"{'case':12} {'median s':>9} {'M samples/s':>12} {'median CPU s':>13} {'fastest s':>10}"
+      "  speed-up over t1: of medians, of fastest")
 for c, v in rows.items():
     base = "t1-" + c.split("-")[1]
-    up = f"{med[base] / med[c]:.2f}" if base in med else ""
-    print(f"{c:12} {med[c]:9.2f} {n / med[c] / 1e6:12.1f} {statistics.median(x for _, x in v):13.2f}  {up}")
+    up = f"{med[base] / med[c]:.2f}, {low[base] / low[c]:.2f}" if base in med else ""
+    print(f"{c:12} {med[c]:9.2f} {n / med[c] / 1e6:12.1f} "
+          f"{statistics.median(x for _, x in v):13.2f} {low[c]:10.2f}  {up}")
 PY

@@ -5,7 +5,7 @@
 use accelsim::analysis::allan::{analyse_with, factors_for_taus, FitOptions};
 use accelsim::analysis::allan_report::{AllanColumn, AllanReport};
 use accelsim::analysis::calibrate::{StillOptions, DEFAULT_THRESHOLD_FACTOR};
-use accelsim::analysis::calibrate_report::{calibrate_recording, Method, Request, Source};
+use accelsim::analysis::calibrate_report::{calibrate_recording, Method, Settings, Source};
 use numpy::PyReadonlyArray2;
 use pyo3::prelude::*;
 
@@ -133,8 +133,7 @@ pub fn calibrate_json(
     }
     let samples: Vec<[f64; 3]> = a.rows().into_iter().map(|r| [r[0], r[1], r[2]]).collect();
     py.detach(|| {
-        let request = Request {
-            samples: &samples,
+        let settings = Settings {
             source: Source {
                 path: "<array>".into(),
                 rate_hz: rate,
@@ -153,7 +152,7 @@ pub fn calibrate_json(
             method,
             max_tilt_deg: max_tilt,
         };
-        let report = calibrate_recording(&request)
+        let report = calibrate_recording(&samples[..], &settings)
             .map_err(|e| value_error(format!("{}: {}", e.step, e.source)))?;
         let json = serde_json::to_string(&report).map_err(value_error)?;
         Ok((json, report.to_text(), report.params_file().to_toml()))

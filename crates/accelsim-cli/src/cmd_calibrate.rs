@@ -8,7 +8,7 @@ use accelsim::analysis::calibrate::{
     DEFAULT_THRESHOLD_FACTOR,
 };
 use accelsim::analysis::calibrate_report::{
-    calibrate_recording, calibrate_reread, CalibrationReport, Method, Request, Settings, Source,
+    calibrate_recording, calibrate_reread, CalibrationReport, Method, Settings, Source,
 };
 use accelsim::io::output::{AccelUnit, Format, SampleWriter};
 use accelsim::io::recording::{NpyStream, RecordingError};
@@ -207,8 +207,7 @@ pub fn run(a: Args) -> Result<()> {
         &rec.channels[2].samples_mps2,
     )
     .expect("a recording's channels have one length");
-    let request = Request {
-        samples: &samples,
+    let settings = Settings {
         source: Source {
             path: rec.path.clone(),
             rate_hz: rec.rate_hz,
@@ -222,7 +221,7 @@ pub fn run(a: Args) -> Result<()> {
         method,
         max_tilt_deg: a.max_tilt,
     };
-    let report = calibrate_recording(&request)
+    let report = calibrate_recording(&samples, &settings)
         .map_err(|e| anyhow::Error::new(e.source).context(format!("{}: {}", rec.path, e.step)))?;
     let out = if a.json {
         serde_json::to_string_pretty(&report)? + "\n"

@@ -320,10 +320,9 @@ fn too_few_poses_name_the_unobservable_parameters() {
 #[test]
 fn rows_and_columns_give_the_same_report() {
     use accelsim::analysis::calibrate::{Columns, Samples};
-    use accelsim::analysis::calibrate_report::{calibrate_recording, Method, Request, Source};
+    use accelsim::analysis::calibrate_report::{calibrate_recording, Method, Settings, Source};
     fn report<S: Samples + ?Sized>(samples: &S, rate_hz: f64, method: Method) -> String {
-        let request = Request {
-            samples,
+        let settings = Settings {
             source: Source {
                 path: "mpu6050-tumble-100hz.csv".into(),
                 rate_hz,
@@ -337,7 +336,7 @@ fn rows_and_columns_give_the_same_report() {
             method,
             max_tilt_deg: 20.0,
         };
-        format!("{:?}", calibrate_recording(&request))
+        format!("{:?}", calibrate_recording(samples, &settings))
     }
     let (rows, rate) = mpu_tumble();
     let x: Vec<f64> = rows.iter().map(|a| a[0]).collect();

@@ -57,37 +57,6 @@ pub struct Source {
     pub unit_note: String,
 }
 
-/// What to calibrate and how. `S`: the samples' layout, rows `[[f64; 3]]` (the default)
-/// or three columns ([`crate::analysis::calibrate::Columns`]); the report is the same.
-#[derive(Debug, PartialEq)]
-pub struct Request<'a, S: Samples + ?Sized = [[f64; 3]]> {
-    /// Samples x, y, z, m/s².
-    pub samples: &'a S,
-    /// Their origin.
-    pub source: Source,
-    /// Local gravity, m/s².
-    pub gravity_mps2: f64,
-    /// How `gravity_mps2` was obtained (e.g. "standard gravity g₀").
-    pub gravity_source: String,
-    /// Still detection settings.
-    pub still: StillOptions,
-    /// Six-position or multi-position.
-    pub method: Method,
-    /// Six-position: largest tilt of a pose from its axis, degrees.
-    pub max_tilt_deg: f64,
-}
-
-impl<S: Samples + ?Sized> Clone for Request<'_, S> {
-    fn clone(&self) -> Self {
-        Request {
-            samples: self.samples,
-            source: self.source.clone(),
-            gravity_source: self.gravity_source.clone(),
-            ..*self
-        }
-    }
-}
-
 /// The still detection, in display units.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct DetectionSummary {
@@ -230,34 +199,16 @@ fn step<T>(step: &'static str, r: Result<T, CalibError>) -> Result<T, StepError>
     r.map_err(|source| StepError { step, source })
 }
 
-/// Runs still detection, the chosen calibration and the before/after/leave-one-out checks.
-pub fn calibrate_recording<S: Samples + ?Sized>(
-    req: &Request<'_, S>,
-) -> Result<CalibrationReport, StepError> {
-    let det = step(
-        "still detection",
-        detect_still(req.samples, req.source.rate_hz, &req.still),
-    )?;
-    let settings = Settings {
-        source: req.source.clone(),
-        gravity_mps2: req.gravity_mps2,
-        gravity_source: req.gravity_source.clone(),
-        still: req.still,
-        method: req.method,
-        max_tilt_deg: req.max_tilt_deg,
-    };
-    report(&settings, req.samples.len(), det)
-}
-
-/// A [`Request`] without its samples: what [`calibrate_reread`] is given beside its
-/// [`Reread`] record.
+/// How to calibrate a record, and where it came from: what [`calibrate_recording`] (samples
+/// in memory) and [`calibrate_reread`] (a record read again for each pass) are given
+/// beside the samples.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Settings {
     /// The record's origin.
     pub source: Source,
     /// Local gravity, m/s².
     pub gravity_mps2: f64,
-    /// How `gravity_mps2` was obtained.
+    /// How `gravity_mps2` was obtained (e.g. "standard gravity g₀").
     pub gravity_source: String,
     /// Still detection settings.
     pub still: StillOptions,
@@ -265,6 +216,20 @@ pub struct Settings {
     pub method: Method,
     /// Six-position: largest tilt of a pose from its axis, degrees.
     pub max_tilt_deg: f64,
+}
+
+/// Runs still detection, the chosen calibration and the before/after/leave-one-out checks
+/// on `samples` (x, y, z, m/s²): rows `[[f64; 3]]` or three columns
+/// ([`crate::analysis::calibrate::Columns`]), the same report either way.
+pub fn calibrate_recording<S: Samples + ?Sized>(
+    samples: &S,
+    settings: &Settings,
+) -> Result<CalibrationReport, StepError> {
+    let det = step(
+        "still detection",
+        detect_still(samples, settings.source.rate_hz, &settings.still),
+    )?;
+    report(settings, samples.len(), det)
 }
 
 /// [`calibrate_recording`] of a record read again from storage for each pass

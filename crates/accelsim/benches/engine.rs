@@ -9,59 +9,18 @@
 use std::hint::black_box;
 use std::time::Duration;
 
-use accelsim::model::decode::Adc;
 use accelsim::model::equations::ModelForm;
-use accelsim::signal::chain::{OutputStage, Stage, Temperature};
-use accelsim::signal::noise::SlowAxis;
 use accelsim::spec::catalog;
 use accelsim::world::motion::{Motion, Segment};
 
 use accelsim::model::params::{derive, Convention};
-use accelsim::model::part::{Instance, Part, Tolerance};
+use accelsim::model::part::{Instance, Part};
 use accelsim::signal::sim::{AheadWork, Chain, Sample, SimConfig, Simulator};
 use accelsim::stream::{stream, Process, StreamRng};
-use accelsim::world::scenario::{Orientation, Still};
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use rand_distr::{Distribution, StandardNormal};
 
-/// Samples per `fill` call (the CLI's chunk size).
-const CHUNK: usize = 8192;
-/// Output rate, Hz.
-const RATE_HZ: f64 = 1000.0;
-/// Local gravity of the still scenario, m/s².
-const GRAVITY_MPS2: f64 = 9.8106;
-/// Long enough (10^12 s at 1 kHz = 10^15 samples < 2^53) that `fill` never runs out.
-const DURATION_S: f64 = 1.0e12;
-
-fn simulator(model: ModelForm, noise: bool) -> Simulator<Still> {
-    let spec = catalog::get("ADXL335")
-        .expect("catalog entry parses")
-        .expect("ADXL335 is in the catalog");
-    let params = derive(&spec, Convention::Datasheet);
-    let part = Part::new(
-        &params,
-        Instance::Seeded {
-            seed: 7,
-            index: 0,
-            tolerance: Tolerance::default(),
-        },
-    );
-    let still = Still::new(Orientation::default(), GRAVITY_MPS2);
-    Simulator::new(
-        part,
-        still,
-        SimConfig {
-            rate_hz: RATE_HZ,
-            duration_s: DURATION_S,
-            seed: 0,
-            part_index: 0,
-            model,
-            noise,
-            chain: Default::default(),
-        },
-    )
-    .expect("valid run")
-}
+mod common;
+use common::*;
 
 fn engine(c: &mut Criterion) {
     let mut g = c.benchmark_group("engine");
@@ -88,39 +47,8 @@ fn engine(c: &mut Criterion) {
     // random walk (3 µg·√Hz), the 32 kΩ · 0.1 µF output filter, a temperature ramp with the
     // worst-case tempcos, saturation, and 12-bit ADC quantisation at Vs = 3 V.
     {
-        let params = full_chain_params();
-        let part = Part::new(&params, Instance::Worst);
-        let still = Still::new(Orientation::default(), GRAVITY_MPS2);
-        let cfg = SimConfig {
-            rate_hz: RATE_HZ,
-            duration_s: DURATION_S,
-            seed: 0,
-            part_index: 0,
-            model: ModelForm::General,
-            noise: true,
-            chain: Chain::full(),
-        };
-        let full = || {
-            let mut sim = Simulator::new(part.clone(), still, cfg).expect("valid run");
-            sim.set_temperature(Temperature::Ramp {
-                start_c: 25.0,
-                end_c: 85.0,
-                duration_s: 3600.0,
-            });
-            sim
-        };
+        let (full, stage) = full_chain();
         let mut sim = full();
-        let stage = OutputStage::new(
-            &params,
-            Stage::Counts {
-                supply_v: 3.0,
-                adc: Adc {
-                    bits: 12,
-                    vref_v: 3.0,
-                },
-            },
-        )
-        .expect("analog part");
         g.bench_function("adxl335_full_chain_1khz", |b| {
             b.iter(|| {
                 let n = sim.fill(black_box(&mut buf[..]));
@@ -216,11 +144,7 @@ fn engine(c: &mut Criterion) {
     // sample and the slow terms' (bias instability and random walk of the full chain above,
     // `SlowAxis::draws_per_sample` per axis: 0.357 at 1 kHz), the slow ones from a stream
     // of their own per axis, as the chain draws them.
-    let slow_draws: usize = {
-        let n = full_chain_params().slow_noise[0];
-        let axis = SlowAxis::new(&n, 0, 0, 0, 1.0 / RATE_HZ, 2.0e-2 * 2.0e-2);
-        (axis.draws_per_sample() * CHUNK as f64).round() as usize
-    };
+    let slow_draws = full_chain_slow_draws();
     let mut slow: [StreamRng; 3] = [0, 1, 2].map(|axis| stream(0, 0, axis, Process::RandomWalk));
     let mut slow_buf = vec![0.0f64; slow_draws];
     g.bench_function("baseline_rng_full_chain_draws", |b| {
@@ -242,38 +166,6 @@ fn engine(c: &mut Criterion) {
         })
     });
     g.finish();
-}
-
-/// The ADXL335 of the full-chain benchmark: its datasheet figures with bias instability
-/// (40 µg floor over 1–1000 s) and random walk (3 µg·√Hz) on every axis.
-fn full_chain_params() -> accelsim::model::params::Params {
-    let spec = catalog::get("ADXL335")
-        .expect("parses")
-        .expect("in catalog");
-    let mut params = derive(&spec, Convention::Datasheet);
-    for n in params.slow_noise.iter_mut() {
-        n.instability_floor_mps2 = 40e-6 * 9.80665;
-        n.instability_band_s = (1.0, 1000.0);
-        n.random_walk_mps2_rthz = 3e-6 * 9.80665;
-    }
-    params
-}
-
-/// Three scaled standard normals per sample, one stream per axis, interleaved.
-#[inline(always)]
-fn three_normals(buf: &mut [Sample], sigma: [f64; 3], [r0, r1, r2]: &mut [StreamRng; 3]) {
-    for slot in buf.iter_mut() {
-        *slot = [
-            sigma[0] * normal(r0),
-            sigma[1] * normal(r1),
-            sigma[2] * normal(r2),
-        ];
-    }
-}
-
-#[inline(always)]
-fn normal(rng: &mut StreamRng) -> f64 {
-    StandardNormal.sample(rng)
 }
 
 fn config() -> Criterion {

@@ -1,0 +1,135 @@
+//! What the engine benchmarks share (`engine`, criterion; `fastest`, the fastest of many
+//! calls): the runs they time and the baselines they compare with.
+#![allow(dead_code)]
+
+use accelsim::model::decode::Adc;
+use accelsim::model::equations::ModelForm;
+use accelsim::model::params::{derive, Convention, Params};
+use accelsim::model::part::{Instance, Part, Tolerance};
+use accelsim::signal::chain::{OutputStage, Stage, Temperature};
+use accelsim::signal::noise::SlowAxis;
+use accelsim::signal::sim::{Chain, Sample, SimConfig, Simulator};
+use accelsim::spec::catalog;
+use accelsim::stream::StreamRng;
+use accelsim::world::scenario::{Orientation, Still};
+use rand_distr::{Distribution, StandardNormal};
+
+/// Samples per `fill` call (the CLI's chunk size).
+pub const CHUNK: usize = 8192;
+/// Output rate, Hz.
+pub const RATE_HZ: f64 = 1000.0;
+/// Local gravity of the still scenario, m/s².
+pub const GRAVITY_MPS2: f64 = 9.8106;
+/// Long enough (10^12 s at 1 kHz = 10^15 samples < 2^53) that `fill` never runs out.
+pub const DURATION_S: f64 = 1.0e12;
+
+pub fn simulator(model: ModelForm, noise: bool) -> Simulator<Still> {
+    let spec = catalog::get("ADXL335")
+        .expect("catalog entry parses")
+        .expect("ADXL335 is in the catalog");
+    let params = derive(&spec, Convention::Datasheet);
+    let part = Part::new(
+        &params,
+        Instance::Seeded {
+            seed: 7,
+            index: 0,
+            tolerance: Tolerance::default(),
+        },
+    );
+    let still = Still::new(Orientation::default(), GRAVITY_MPS2);
+    Simulator::new(
+        part,
+        still,
+        SimConfig {
+            rate_hz: RATE_HZ,
+            duration_s: DURATION_S,
+            seed: 0,
+            part_index: 0,
+            model,
+            noise,
+            chain: Default::default(),
+        },
+    )
+    .expect("valid run")
+}
+
+/// The full ADXL335 chain: white noise, bias instability (40 µg floor over 1–1000 s),
+/// random walk (3 µg·√Hz), the 32 kΩ · 0.1 µF output filter, a temperature ramp with the
+/// worst-case tempcos, saturation, and 12-bit ADC quantisation at Vs = 3 V: a maker of
+/// fresh simulators and the output stage.
+pub fn full_chain() -> (impl Fn() -> Simulator<Still>, OutputStage) {
+    let params = full_chain_params();
+    let part = Part::new(&params, Instance::Worst);
+    let still = Still::new(Orientation::default(), GRAVITY_MPS2);
+    let cfg = SimConfig {
+        rate_hz: RATE_HZ,
+        duration_s: DURATION_S,
+        seed: 0,
+        part_index: 0,
+        model: ModelForm::General,
+        noise: true,
+        chain: Chain::full(),
+    };
+    let full = move || {
+        let mut sim = Simulator::new(part.clone(), still, cfg).expect("valid run");
+        sim.set_temperature(Temperature::Ramp {
+            start_c: 25.0,
+            end_c: 85.0,
+            duration_s: 3600.0,
+        });
+        sim
+    };
+    let stage = OutputStage::new(
+        &params,
+        Stage::Counts {
+            supply_v: 3.0,
+            adc: Adc {
+                bits: 12,
+                vref_v: 3.0,
+            },
+        },
+    )
+    .expect("analog part");
+    (full, stage)
+}
+
+/// The slow terms' normal draws per `CHUNK` samples of one axis of the full chain
+/// (`SlowAxis::draws_per_sample`: 0.357 at 1 kHz).
+pub fn full_chain_slow_draws() -> usize {
+    let n = full_chain_params().slow_noise[0];
+    let axis = SlowAxis::new(&n, 0, 0, 0, 1.0 / RATE_HZ, 2.0e-2 * 2.0e-2);
+    (axis.draws_per_sample() * CHUNK as f64).round() as usize
+}
+
+/// The ADXL335 of the full-chain benchmark: its datasheet figures with bias instability
+/// (40 µg floor over 1–1000 s) and random walk (3 µg·√Hz) on every axis.
+pub fn full_chain_params() -> Params {
+    let spec = catalog::get("ADXL335")
+        .expect("parses")
+        .expect("in catalog");
+    let mut params = derive(&spec, Convention::Datasheet);
+    for n in params.slow_noise.iter_mut() {
+        n.instability_floor_mps2 = 40e-6 * 9.80665;
+        n.instability_band_s = (1.0, 1000.0);
+        n.random_walk_mps2_rthz = 3e-6 * 9.80665;
+    }
+    params
+}
+
+/// Three scaled standard normals per sample, one stream per axis, interleaved.
+#[inline(always)]
+pub fn three_normals(buf: &mut [Sample], sigma: [f64; 3], [r0, r1, r2]: &mut [StreamRng; 3]) {
+    for slot in buf.iter_mut() {
+        *slot = [
+            sigma[0] * normal(r0),
+            sigma[1] * normal(r1),
+            sigma[2] * normal(r2),
+        ];
+    }
+}
+
+#[inline(always)]
+pub fn normal(rng: &mut StreamRng) -> f64 {
+    StandardNormal.sample(rng)
+}
+

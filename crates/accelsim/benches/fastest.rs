@@ -1,0 +1,115 @@
+//! The engine's costs as the fastest of many calls: ns per 3-axis sample.
+//!
+//! Run: `cargo bench -p accelsim --bench fastest` (`ROUNDS=N` for other than 3000). Each
+//! round calls every case once (`CHUNK` = 8192 samples, ≈ 0.1 ms), the cases in turn, so
+//! all see the same machine; each case's figure is its fastest call. On a shared machine
+//! other work only ever slows a call down, so the fastest of thousands of short calls is
+//! the nearest to the code's own cost, and steadier than a median of long runs
+//! (`benches/engine.rs`, criterion). The ratios printed are the measures: the full
+//! chain against every random number it draws, the default chain against its three
+//! normals. See docs/BENCHMARKS.md.
+
+use std::hint::black_box;
+use std::time::Instant;
+
+use accelsim::model::equations::ModelForm;
+use accelsim::signal::noise::SlowAxis;
+use accelsim::signal::sim::Sample;
+use accelsim::stream::{stream, Process, StreamRng};
+
+mod common;
+use common::*;
+
+fn main() {
+    // `cargo bench` passes `--bench` (and any filter): nothing here to filter.
+    let rounds: usize = std::env::var("ROUNDS")
+        .ok()
+        .and_then(|r| r.parse().ok())
+        .unwrap_or(3000);
+    let mut buf: Vec<Sample> = vec![[0.0; 3]; CHUNK];
+    let mut draws = buf.clone();
+    let mut still_buf = buf.clone();
+    let mut still = simulator(ModelForm::General, true);
+    let (full, stage) = full_chain();
+    let mut chain = full();
+    let sigma = [2.0e-2, 2.0e-2, 2.5e-2];
+    let mut white: [StreamRng; 3] = [0, 1, 2].map(|axis| stream(0, 0, axis, Process::WhiteNoise));
+    let mut slow: [StreamRng; 3] = [0, 1, 2].map(|axis| stream(0, 0, axis, Process::RandomWalk));
+    let mut slow_buf = vec![0.0f64; full_chain_slow_draws()];
+    let noise = full_chain_params().slow_noise[0];
+    let axes = [0, 1, 2].map(|i| SlowAxis::new(&noise, 0, 0, i, 1.0 / RATE_HZ, 4e-4));
+    let mut in_turn = axes;
+    let mut out = [0, 1, 2].map(|_| vec![0.0f64; CHUNK]);
+
+    type Case<'a> = (&'a str, Box<dyn FnMut() + 'a>);
+    let mut cases: Vec<Case> = vec![
+        (
+            "adxl335_full_chain_1khz",
+            Box::new(|| {
+                assert_eq!(chain.fill(black_box(&mut buf[..])), CHUNK);
+                stage.convert_block(&mut buf);
+                black_box(&buf);
+            }),
+        ),
+        (
+            "baseline_rng_full_chain_draws",
+            Box::new(|| {
+                three_normals(black_box(&mut draws[..]), sigma, &mut white);
+                black_box(&draws);
+                for rng in slow.iter_mut() {
+                    for v in black_box(&mut slow_buf[..]).iter_mut() {
+                        *v = normal(rng);
+                    }
+                }
+                black_box(&slow_buf);
+            }),
+        ),
+        (
+            "adxl335_still_1khz",
+            Box::new(|| {
+                assert_eq!(still.fill(black_box(&mut still_buf[..])), CHUNK);
+                black_box(&still_buf);
+            }),
+        ),
+        (
+            "slow_noise_3_axes",
+            Box::new(|| {
+                for (ax, v) in in_turn.iter_mut().zip(out.iter_mut()) {
+                    ax.fill(v);
+                }
+                black_box(&out);
+            }),
+        ),
+    ];
+    // The three normals alone, into a buffer of their own.
+    let mut white3: [StreamRng; 3] = [0, 1, 2].map(|axis| stream(0, 0, axis, Process::WhiteNoise));
+    let mut buf3: Vec<Sample> = vec![[0.0; 3]; CHUNK];
+    cases.push((
+        "baseline_rng_3normals",
+        Box::new(move || {
+            three_normals(black_box(&mut buf3[..]), sigma, &mut white3);
+            black_box(&buf3);
+        }),
+    ));
+    let mut best = vec![f64::INFINITY; cases.len()];
+    for _ in 0..rounds {
+        for (c, (_, f)) in cases.iter_mut().enumerate() {
+            let t = Instant::now();
+            f();
+            best[c] = best[c].min(t.elapsed().as_secs_f64());
+        }
+    }
+    let ns = |name: &str| {
+        let c = cases.iter().position(|(n, _)| *n == name).expect("a case");
+        best[c] * 1e9 / CHUNK as f64
+    };
+    println!("fastest of {rounds} calls of {CHUNK} samples, ns per 3-axis sample:");
+    for (name, _) in &cases {
+        println!("  {name:34} {:7.2}", ns(name));
+    }
+    println!(
+        "full chain / its draws {:.2}; default chain / its 3 normals {:.2}",
+        ns("adxl335_full_chain_1khz") / ns("baseline_rng_full_chain_draws"),
+        ns("adxl335_still_1khz") / ns("baseline_rng_3normals"),
+    );
+}

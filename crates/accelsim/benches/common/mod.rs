@@ -132,4 +132,3 @@ pub fn three_normals(buf: &mut [Sample], sigma: [f64; 3], [r0, r1, r2]: &mut [St
 pub fn normal(rng: &mut StreamRng) -> f64 {
     StandardNormal.sample(rng)
 }
-

@@ -1,8 +1,9 @@
 //! The engine's costs as the fastest of many calls: ns per 3-axis sample.
 //!
 //! Run: `cargo bench -p accelsim --bench fastest` (`ROUNDS=N` for other than 3000). Each
-//! round calls every case once (`CHUNK` = 8192 samples, ≈ 0.1 ms), the cases in turn, so
-//! all see the same machine; each case's figure is its fastest call. On a shared machine
+//! round calls every case once (`CHUNK` = 8192 samples, ≈ 0.1 ms), the cases in turn (each
+//! round starting one case later), so all see the same machine; each case's figure is its
+//! fastest call. On a shared machine
 //! other work only ever slows a call down, so the fastest of thousands of short calls is
 //! the nearest to the code's own cost, and steadier than a median of long runs
 //! (`benches/engine.rs`, criterion). The ratios printed are the measures: the full
@@ -91,11 +92,15 @@ fn main() {
             black_box(&buf3);
         }),
     ));
-    let mut best = vec![f64::INFINITY; cases.len()];
-    for _ in 0..rounds {
-        for (c, (_, f)) in cases.iter_mut().enumerate() {
+    // Each round starts one case later, so that no case always follows the same one (a
+    // case run right after another was measured up to 13 % faster than in the first slot).
+    let n = cases.len();
+    let mut best = vec![f64::INFINITY; n];
+    for r in 0..rounds {
+        for j in 0..n {
+            let c = (j + r) % n;
             let t = Instant::now();
-            f();
+            (cases[c].1)();
             best[c] = best[c].min(t.elapsed().as_secs_f64());
         }
     }

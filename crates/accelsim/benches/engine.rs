@@ -15,7 +15,7 @@ use accelsim::world::motion::{Motion, Segment};
 
 use accelsim::model::params::{derive, Convention};
 use accelsim::model::part::{Instance, Part};
-use accelsim::signal::sim::{AheadWork, Chain, Sample, SimConfig, Simulator};
+use accelsim::signal::sim::{AheadWork, Chain, Sample, Simulator};
 use accelsim::stream::{stream, Process, StreamRng};
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 
@@ -83,15 +83,7 @@ fn engine(c: &mut Criterion) {
             .expect("parses")
             .expect("in catalog");
         let params = derive(&spec, Convention::Datasheet);
-        let cfg = SimConfig {
-            rate_hz: RATE_HZ,
-            duration_s: DURATION_S,
-            seed: 0,
-            part_index: 0,
-            model: ModelForm::General,
-            noise: true,
-            chain: Chain::default(),
-        };
+        let cfg = sim_config(ModelForm::General, true, Chain::default());
         // One 12-pose tumble (3 s holds, 2 s moves: 58 s = 58 000 samples) per iteration,
         // from a fresh simulator built outside the timing.
         let tumble =

@@ -23,6 +23,20 @@ pub const GRAVITY_MPS2: f64 = 9.8106;
 /// Long enough (10^12 s at 1 kHz = 10^15 samples < 2^53) that `fill` never runs out.
 pub const DURATION_S: f64 = 1.0e12;
 
+/// Every benchmark's run: seed 0, part 0, at `RATE_HZ`, long enough never to run out.
+pub fn sim_config(model: ModelForm, noise: bool, chain: Chain) -> SimConfig {
+    SimConfig {
+        rate_hz: RATE_HZ,
+        duration_s: DURATION_S,
+        seed: 0,
+        part_index: 0,
+        model,
+        noise,
+        chain,
+    }
+}
+
+/// The ADXL335 from its datasheet (a seeded instance), lying still: the default chain.
 pub fn simulator(model: ModelForm, noise: bool) -> Simulator<Still> {
     let spec = catalog::get("ADXL335")
         .expect("catalog entry parses")
@@ -37,20 +51,7 @@ pub fn simulator(model: ModelForm, noise: bool) -> Simulator<Still> {
         },
     );
     let still = Still::new(Orientation::default(), GRAVITY_MPS2);
-    Simulator::new(
-        part,
-        still,
-        SimConfig {
-            rate_hz: RATE_HZ,
-            duration_s: DURATION_S,
-            seed: 0,
-            part_index: 0,
-            model,
-            noise,
-            chain: Default::default(),
-        },
-    )
-    .expect("valid run")
+    Simulator::new(part, still, sim_config(model, noise, Chain::default())).expect("valid run")
 }
 
 /// The full ADXL335 chain: white noise, bias instability (40 µg floor over 1–1000 s),
@@ -61,15 +62,7 @@ pub fn full_chain() -> (impl Fn() -> Simulator<Still>, OutputStage) {
     let params = full_chain_params();
     let part = Part::new(&params, Instance::Worst);
     let still = Still::new(Orientation::default(), GRAVITY_MPS2);
-    let cfg = SimConfig {
-        rate_hz: RATE_HZ,
-        duration_s: DURATION_S,
-        seed: 0,
-        part_index: 0,
-        model: ModelForm::General,
-        noise: true,
-        chain: Chain::full(),
-    };
+    let cfg = sim_config(ModelForm::General, true, Chain::full());
     let full = move || {
         let mut sim = Simulator::new(part.clone(), still, cfg).expect("valid run");
         sim.set_temperature(Temperature::Ramp {

@@ -2292,6 +2292,17 @@ mod tests {
     /// Noise scale at sample k of a hold.
     type Grow = fn(usize) -> f64;
 
+    /// Short windows, a low threshold and no trim: windows from the very first to the very
+    /// last sample.
+    fn untrimmed() -> StillOptions {
+        StillOptions {
+            window_s: 0.37,
+            threshold_factor: 1.5,
+            min_length_s: 2.0,
+            trim_s: Some(0.0),
+        }
+    }
+
     #[test]
     fn streamed_detection_is_bit_identical_to_the_full_arrays() {
         // Holds shorter and longer than a block of v_k (4096), moves of a few samples to
@@ -2306,15 +2317,7 @@ mod tests {
         ];
         for (hold, ramp, sigma, grow) in cases {
             let s = tumble_record(hold, ramp, sigma, grow);
-            for opts in [
-                StillOptions::default(),
-                StillOptions {
-                    window_s: 0.37,
-                    threshold_factor: 1.5,
-                    min_length_s: 2.0,
-                    trim_s: Some(0.0),
-                },
-            ] {
+            for opts in [StillOptions::default(), untrimmed()] {
                 let full = detect_still_full(&s, 100.0, &opts);
                 let rows = detect_still(&s, 100.0, &opts).unwrap();
                 let (x, y, z): (Vec<f64>, Vec<f64>, Vec<f64>) =
@@ -2411,13 +2414,7 @@ mod tests {
             let [x, y, z] = columns_of(s);
             for opts in [
                 StillOptions::default(),
-                // Windows from the very first to the very last sample (no trim).
-                StillOptions {
-                    window_s: 0.37,
-                    threshold_factor: 1.5,
-                    min_length_s: 2.0,
-                    trim_s: Some(0.0),
-                },
+                untrimmed(),
                 // A window longer than a block of positions.
                 StillOptions {
                     window_s: 45.0,

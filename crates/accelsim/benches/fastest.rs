@@ -15,7 +15,7 @@ use std::time::Instant;
 
 use accelsim::model::equations::ModelForm;
 use accelsim::signal::noise::SlowAxis;
-use accelsim::signal::sim::Sample;
+use accelsim::signal::sim::{Chain, Sample};
 use accelsim::stream::{stream, Process, StreamRng};
 
 mod common;
@@ -92,6 +92,70 @@ fn main() {
             black_box(&buf3);
         }),
     ));
+    // The full chain without one term at a time: what each term costs (`ABLATION=1`).
+    if std::env::var_os("ABLATION").is_some() {
+        let all = Chain::full();
+        let without: [(&str, Chain); 5] = [
+            (
+                "  without slow noise",
+                Chain {
+                    slow_noise: false,
+                    ..all
+                },
+            ),
+            (
+                "  without filter",
+                Chain {
+                    filter: false,
+                    ..all
+                },
+            ),
+            (
+                "  without temperature",
+                Chain {
+                    temperature: false,
+                    ..all
+                },
+            ),
+            (
+                "  without saturation",
+                Chain {
+                    saturation: false,
+                    ..all
+                },
+            ),
+            (
+                "  without turn-on bias",
+                Chain {
+                    turn_on_bias: false,
+                    ..all
+                },
+            ),
+        ];
+        for (name, ch) in without {
+            let (make, stage) = full_chain_with(ch);
+            let mut sim = make();
+            let mut b: Vec<Sample> = vec![[0.0; 3]; CHUNK];
+            cases.push((
+                name,
+                Box::new(move || {
+                    assert_eq!(sim.fill(black_box(&mut b[..])), CHUNK);
+                    stage.convert_block(&mut b);
+                    black_box(&b);
+                }),
+            ));
+        }
+        let (make, _) = full_chain();
+        let mut sim = make();
+        let mut b: Vec<Sample> = vec![[0.0; 3]; CHUNK];
+        cases.push((
+            "  without the counts stage",
+            Box::new(move || {
+                assert_eq!(sim.fill(black_box(&mut b[..])), CHUNK);
+                black_box(&b);
+            }),
+        ));
+    }
     // Each round starts one case later, so that no case always follows the same one (a
     // case run right after another was measured up to 13 % faster than in the first slot).
     let n = cases.len();

@@ -59,10 +59,16 @@ pub fn simulator(model: ModelForm, noise: bool) -> Simulator<Still> {
 /// worst-case tempcos, saturation, and 12-bit ADC quantisation at Vs = 3 V: a maker of
 /// fresh simulators and the output stage.
 pub fn full_chain() -> (impl Fn() -> Simulator<Still>, OutputStage) {
+    full_chain_with(Chain::full())
+}
+
+/// [`full_chain`] with only the terms of `chain` on (the temperature ramp is set either
+/// way; it acts only with `chain.temperature`).
+pub fn full_chain_with(chain: Chain) -> (impl Fn() -> Simulator<Still>, OutputStage) {
     let params = full_chain_params();
     let part = Part::new(&params, Instance::Worst);
     let still = Still::new(Orientation::default(), GRAVITY_MPS2);
-    let cfg = sim_config(ModelForm::General, true, Chain::full());
+    let cfg = sim_config(ModelForm::General, true, chain);
     let full = move || {
         let mut sim = Simulator::new(part.clone(), still, cfg).expect("valid run");
         sim.set_temperature(Temperature::Ramp {

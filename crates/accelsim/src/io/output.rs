@@ -257,19 +257,17 @@ impl<W: Write> SampleWriter<W> {
     }
 
     /// The common NPY layout (t and three axes, no truth): each row's four little-endian
-    /// doubles written straight into their 32 bytes of the chunk buffer.
+    /// doubles written straight into their 32 bytes of the chunk buffer ([`NpyRows`]).
     fn pack_npy3(&mut self, samples: &[Sample]) {
-        let (scale, rate, first) = (self.scale, self.rate_hz, self.row);
-        // Every byte is written below: the buffer is only zeroed when it grows (chunks of
-        // one size reuse it as it is).
+        // Every byte is written: the buffer is only zeroed when it grows (chunks of one
+        // size reuse it as it is).
         self.line.resize(32 * samples.len(), 0);
-        for (k, (dst, s)) in self.line.chunks_exact_mut(32).zip(samples).enumerate() {
-            let t = (first + k as u64) as f64 / rate;
-            dst[0..8].copy_from_slice(&t.to_le_bytes());
-            dst[8..16].copy_from_slice(&(s[0] * scale).to_le_bytes());
-            dst[16..24].copy_from_slice(&(s[1] * scale).to_le_bytes());
-            dst[24..32].copy_from_slice(&(s[2] * scale).to_le_bytes());
-        }
+        let rows = NpyRows {
+            scale: self.scale,
+            rate_hz: self.rate_hz,
+            first: self.row,
+        };
+        rows.pack(&mut self.line, samples);
     }
 
     /// Any other NPY layout (fewer axes, truth columns).
@@ -718,9 +716,109 @@ impl Drop for AtomicFile {
     }
 }
 
+/// One chunk of rows of the common NPY layout: row k is t = (`first` + k)/f_s, then the
+/// three axes times `scale`, four little-endian doubles.
+struct NpyRows {
+    scale: f64,
+    rate_hz: f64,
+    first: u64,
+}
+
+/// 2⁵², as a double.
+const TWO52: f64 = 4_503_599_627_370_496.0;
+
+/// `k as f64` for k < 2⁵², bit for bit, in two vector-friendly operations: the bits of 2⁵²
+/// with k in the low mantissa are the double 2⁵² + k exactly, and the subtraction is exact
+/// (the conversion `k as f64` has no vector instruction before AVX-512).
+#[inline(always)]
+fn small_u64_to_f64(k: u64) -> f64 {
+    f64::from_bits(TWO52.to_bits() | k) - TWO52
+}
+
+impl NpyRows {
+    crate::signal::wide::twin! {
+        /// Writes `samples` into `line` (32 bytes per sample), four rows at a time where the
+        /// row numbers are below 2⁵² (the time column's division then runs four to an
+        /// instruction on AVX2); the same bits as one row at a time.
+        fn pack / pack_avx2 / pack_as_built (&self, line: &mut [u8], samples: &[Sample])
+    }
+
+    #[inline(always)]
+    fn pack_as_built(&self, line: &mut [u8], samples: &[Sample]) {
+        let (scale, rate, first) = (self.scale, self.rate_hz, self.first);
+        let n = samples.len();
+        let mut done = 0;
+        if first.checked_add(n as u64).is_some_and(|end| end < 1 << 52) {
+            let mut dst = line.chunks_exact_mut(128);
+            let mut src = samples.chunks_exact(4);
+            for (k, (d, s)) in (&mut dst).zip(&mut src).enumerate() {
+                let base = first + 4 * k as u64;
+                let t: [f64; 4] = std::array::from_fn(|j| small_u64_to_f64(base + j as u64) / rate);
+                for j in 0..4 {
+                    let row = &mut d[32 * j..32 * j + 32];
+                    row[0..8].copy_from_slice(&t[j].to_le_bytes());
+                    row[8..16].copy_from_slice(&(s[j][0] * scale).to_le_bytes());
+                    row[16..24].copy_from_slice(&(s[j][1] * scale).to_le_bytes());
+                    row[24..32].copy_from_slice(&(s[j][2] * scale).to_le_bytes());
+                }
+            }
+            done = n - n % 4;
+        }
+        for (k, (dst, s)) in line[32 * done..]
+            .chunks_exact_mut(32)
+            .zip(&samples[done..])
+            .enumerate()
+        {
+            let t = (first + (done + k) as u64) as f64 / rate;
+            dst[0..8].copy_from_slice(&t.to_le_bytes());
+            dst[8..16].copy_from_slice(&(s[0] * scale).to_le_bytes());
+            dst[16..24].copy_from_slice(&(s[1] * scale).to_le_bytes());
+            dst[24..32].copy_from_slice(&(s[2] * scale).to_le_bytes());
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn npy_rows_are_the_bytes_of_one_row_at_a_time() {
+        // Row numbers from 0 and just below 2⁵² (where the four-row path stops and the
+        // remainder crosses into one-at-a-time conversion), chunk lengths around
+        // multiples of four, rates whose reciprocals are not exact.
+        let samples: Vec<Sample> = (0..37)
+            .map(|k| [k as f64 * 0.37 - 3.0, 1e-9 * k as f64, -(k as f64).sqrt()])
+            .collect();
+        for rate in [1000.0, 3.0, 1.0 / 7.0] {
+            for first in [0u64, 5, (1 << 52) - 6, (1 << 52) + 3] {
+                for n in [0usize, 1, 3, 4, 5, 8, 37] {
+                    let s = &samples[..n];
+                    let mut want = Vec::new();
+                    for (k, x) in s.iter().enumerate() {
+                        let t = (first + k as u64) as f64 / rate;
+                        for v in [t, x[0] * 0.5, x[1] * 0.5, x[2] * 0.5] {
+                            want.extend_from_slice(&v.to_le_bytes());
+                        }
+                    }
+                    let rows = NpyRows {
+                        scale: 0.5,
+                        rate_hz: rate,
+                        first,
+                    };
+                    let mut got = vec![0u8; 32 * n];
+                    rows.pack(&mut got, s);
+                    assert_eq!(got, want, "rate {rate}, first {first}, {n} rows");
+                    let mut base = vec![0u8; 32 * n];
+                    crate::signal::wide::baseline(|| rows.pack(&mut base, s));
+                    assert_eq!(base, want, "baseline: rate {rate}, first {first}, {n} rows");
+                }
+            }
+        }
+        for k in [0u64, 1, 12345, (1 << 52) - 1] {
+            assert_eq!(small_u64_to_f64(k).to_bits(), (k as f64).to_bits());
+        }
+    }
 
     fn fixed(x: f64, d: u32) -> String {
         let mut v = Vec::new();

@@ -14,4 +14,4 @@ pub mod draws;
 pub mod lowpass;
 pub mod noise;
 pub mod sim;
-mod wide;
+pub(crate) mod wide;

@@ -551,7 +551,10 @@ impl SlowAxis {
         self.snaps.resize(resyncs * n_terms, (0.0, 0.0));
         for (ti, (t, deltas)) in self.terms.iter_mut().zip(&mut self.deltas).enumerate() {
             // Updates of this term in (start, end]: the multiples of m there.
-            let updates = (end / t.m - start / t.m) as usize;
+            // m is a power of two: shifts, not divisions (a 64-bit division costs tens of
+            // cycles, and this runs for every term of every piece).
+            let log_m = t.m.trailing_zeros();
+            let updates = ((end >> log_m) - (start >> log_m)) as usize;
             deltas.resize(updates, 0.0);
             if updates == 0 && resyncs == 0 {
                 continue;
@@ -561,7 +564,7 @@ impl SlowAxis {
             for r in 0..resyncs {
                 let instant = first_resync + r as u64 * RESYNC;
                 if at <= instant {
-                    let count = ((instant - at) / t.m + 1) as usize;
+                    let count = (((instant - at) >> log_m) + 1) as usize;
                     t.advance_recording(&mut deltas[filled..filled + count]);
                     filled += count;
                     at += count as u64 * t.m;
@@ -601,7 +604,8 @@ impl SlowAxis {
                 // A run of lone instants: i, i + step, … before the next multiple of the
                 // second term's m (or RESYNC), and not after the end.
                 let stop = next_multiple(i, lone + 1).min(end + 1);
-                let count = ((stop - i).div_ceil(step)) as usize;
+                // ⌈(stop − i)/step⌉, step a power of two.
+                let count = ((stop - i + step - 1) >> step.trailing_zeros()) as usize;
                 let d = &self.deltas[0][used[0]..used[0] + count];
                 let state = (&mut p, &mut slope, &mut total);
                 // The usual step lengths as straight-line code.

@@ -3,7 +3,7 @@
 #   bench_workdir NAME   a scratch folder under $TMPDIR (default /tmp) in $WORK, removed on exit
 #   need_gnu_time        stops with a message when /usr/bin/time is not GNU time
 #   build_release        builds the release CLI; sets BIN
-#   print_machine        cores, CPU, the scratch folder's file system, date and load
+#   print_machine        cores, CPU, the scratch folder's file system, date, load and memory
 
 bench_workdir() {
     WORK=$(mktemp -d "${TMPDIR:-/tmp}/accelsim-$1.XXXXXX")
@@ -25,4 +25,6 @@ build_release() {
 print_machine() {
     echo "machine: $(nproc) cores, $(lscpu | sed -n 's/^Model name: *//p'); $(df -T "$WORK" | awk 'NR==2 {print $2}') at $WORK"
     echo "date:    $(date -u +%Y-%m-%dT%H:%M:%SZ); load: $(uptime | sed 's/.*load average: //')"
+    # New files need free memory: with the page cache full, writing one waits on reclaim.
+    echo "memory:  $(free -m | awk '/^Mem:/ {print $7 " MiB available, " $6 " MiB buffers and page cache"}')"
 }

@@ -6,9 +6,12 @@
 //! fastest call. On a shared machine
 //! other work only ever slows a call down, so the fastest of thousands of short calls is
 //! the nearest to the code's own cost, and steadier than a median of long runs
-//! (`benches/engine.rs`, criterion). The ratios printed are the measures: the full
+//! (`benches/engine.rs`, criterion). The ratios printed are the targets' measures: the full
 //! chain against every random number it draws, the default chain against its three
-//! normals. See docs/BENCHMARKS.md.
+//! normals. With `ABLATION=1` the full chain is also timed without each of its terms in
+//! turn (slow noise, filter, temperature, saturation, turn-on bias, the counts stage): the
+//! difference from the full chain is what that term costs. `ONLY=text` runs just the cases
+//! whose name holds `text` (for a profiler). See docs/BENCHMARKS.md.
 
 use std::hint::black_box;
 use std::time::Instant;
@@ -156,6 +159,11 @@ fn main() {
             }),
         ));
     }
+    // `ONLY=text`: just the cases whose name holds `text` (to profile one case, e.g.
+    // under `perf record`).
+    if let Ok(only) = std::env::var("ONLY") {
+        cases.retain(|(name, _)| name.contains(only.as_str()));
+    }
     // Each round starts one case later, so that no case always follows the same one (a
     // case run right after another was measured up to 13 % faster than in the first slot).
     let n = cases.len();
@@ -169,16 +177,18 @@ fn main() {
         }
     }
     let ns = |name: &str| {
-        let c = cases.iter().position(|(n, _)| *n == name).expect("a case");
-        best[c] * 1e9 / CHUNK as f64
+        let c = cases.iter().position(|(n, _)| *n == name)?;
+        Some(best[c] * 1e9 / CHUNK as f64)
     };
     println!("fastest of {rounds} calls of {CHUNK} samples, ns per 3-axis sample:");
     for (name, _) in &cases {
-        println!("  {name:34} {:7.2}", ns(name));
+        println!("  {name:34} {:7.2}", ns(name).expect("a case"));
     }
-    println!(
-        "full chain / its draws {:.2}; default chain / its 3 normals {:.2}",
-        ns("adxl335_full_chain_1khz") / ns("baseline_rng_full_chain_draws"),
-        ns("adxl335_still_1khz") / ns("baseline_rng_3normals"),
-    );
+    let ratio = |a: &str, b: &str| Some(ns(a)? / ns(b)?);
+    if let (Some(full), Some(default)) = (
+        ratio("adxl335_full_chain_1khz", "baseline_rng_full_chain_draws"),
+        ratio("adxl335_still_1khz", "baseline_rng_3normals"),
+    ) {
+        println!("full chain / its draws {full:.2}; default chain / its 3 normals {default:.2}");
+    }
 }

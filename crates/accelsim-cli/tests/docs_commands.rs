@@ -15,7 +15,7 @@
 //! `examples/recordings/mpu6050-still-100hz-60s.csv`.
 //!
 //! Toolchain commands (`cargo test`, `cargo bench`, `cargo install`, `bash bench/…`,
-//! `scripts/fuzz.sh`) are not run here (they would build, benchmark or fuzz the workspace
+//! `scripts/fuzz.sh`, also after leading `NAME=value` settings) are not run here (they would build, benchmark or fuzz the workspace
 //! from inside its own test run); what they name is checked instead: every `--test NAME`
 //! and `--bench NAME` is a file of the named package, every `--path DIR` and script path
 //! exists, every fuzz target named is a file of `fuzz/fuzz_targets/`. Python commands
@@ -163,7 +163,16 @@ fn rewrite(text: &str) -> String {
 
 /// Checks what a toolchain command names; `None` if `text` is not a toolchain command.
 fn check_toolchain(root: &Path, cmd: &DocCommand) -> Option<Result<(), String>> {
-    let words: Vec<&str> = cmd.text.split_whitespace().collect();
+    // Leading environment settings (`ROUNDS=5 bash bench/…`) belong to the command after.
+    let words: Vec<&str> = cmd
+        .text
+        .split_whitespace()
+        .skip_while(|w| {
+            w.split_once('=').is_some_and(|(k, _)| {
+                !k.is_empty() && k.chars().all(|c| c.is_ascii_uppercase() || c == '_')
+            })
+        })
+        .collect();
     let is_cargo = words.first() == Some(&"cargo") && words.get(1) != Some(&"run");
     let is_bench =
         words.first() == Some(&"bash") && words.get(1).is_some_and(|w| w.starts_with("bench/"));

@@ -8,22 +8,25 @@
 #   ROUNDS=40 DUR=2h bash bench/binaries.sh /tmp/old/target/release/accelsim
 #
 # The command: accelsim simulate ADXL335 --duration $DUR --rate 1kHz --threads 1 --format npy
-# -o /dev/null (set ARGS to time another one, e.g. ARGS="simulate ADXL335 --duration 2h -o -").
+# -o /dev/null (set ARGS to time another one, e.g. ARGS="simulate ADXL335 --duration 2h -o -";
+# ARGS is split at spaces, without quoting). ROUNDS ≥ 1.
 set -euo pipefail
 trap 'rc=$?; echo "binaries.sh: FAILED (exit $rc) at line $LINENO: $BASH_COMMAND" >&2; exit $rc' ERR
 set -E
 
-cd "$(dirname "${BASH_SOURCE[0]}")/.."
 [ $# -ge 1 ] || { echo "usage: bash bench/binaries.sh OLD_BIN [NEW_BIN]" >&2; exit 2; }
-OLD=$1
+# Paths as given, from the caller's folder (before the cd below).
+for b in "$@"; do [ -x "$b" ] || { echo "binaries.sh: $b is not an executable" >&2; exit 2; }; done
+OLD=$(realpath -- "$1")
+NEW=${2:+$(realpath -- "$2")}
+cd "$(dirname "${BASH_SOURCE[0]}")/.."
 # shellcheck source=bench/lib.sh
 . bench/lib.sh
 bench_workdir binaries
-if [ $# -ge 2 ]; then NEW=$2; else build_release; NEW=$BIN; fi
-[ -x "$OLD" ] || { echo "binaries.sh: $OLD is not an executable" >&2; exit 2; }
-[ -x "$NEW" ] || { echo "binaries.sh: $NEW is not an executable" >&2; exit 2; }
+if [ -z "$NEW" ]; then build_release; NEW=$PWD/$BIN; fi
 print_machine
 ROUNDS=${ROUNDS:-40}
+[ "$ROUNDS" -ge 1 ] || { echo "binaries.sh: ROUNDS must be ≥ 1" >&2; exit 2; }
 DUR=${DUR:-2h}
 read -r -a CMD <<<"${ARGS:-simulate ADXL335 --duration $DUR --rate 1kHz --threads 1 --format npy -o /dev/null}"
 echo "command: accelsim ${CMD[*]}; $ROUNDS rounds"
@@ -35,7 +38,9 @@ for r in range(rounds):
     order = [("old", old), ("new", new)]
     for name, binary in order if r % 2 == 0 else order[::-1]:
         t = time.perf_counter()
-        subprocess.run([binary, *cmd], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, check=True)
+        run = subprocess.run([binary, *cmd], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+        if run.returncode != 0:
+            sys.exit(f"{binary} {' '.join(cmd)}: exit {run.returncode}\n{run.stderr.decode(errors='replace')}")
         times[name].append(time.perf_counter() - t)
 for name, binary in (("old", old), ("new", new)):
     v = times[name]

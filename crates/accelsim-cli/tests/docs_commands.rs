@@ -15,7 +15,7 @@
 //! `examples/recordings/mpu6050-still-100hz-60s.csv`.
 //!
 //! Toolchain commands (`cargo test`, `cargo bench`, `cargo install`, `bash bench/…`,
-//! `scripts/fuzz.sh`, also after leading `NAME=value` settings) are not run here (they would build, benchmark or fuzz the workspace
+//! `scripts/fuzz.sh`; also after leading `NAME=value` settings) are not run here (they would build, benchmark or fuzz the workspace
 //! from inside its own test run); what they name is checked instead: every `--test NAME`
 //! and `--bench NAME` is a file of the named package, every `--path DIR` and script path
 //! exists, every fuzz target named is a file of `fuzz/fuzz_targets/`. Python commands
@@ -169,7 +169,9 @@ fn check_toolchain(root: &Path, cmd: &DocCommand) -> Option<Result<(), String>> 
         .split_whitespace()
         .skip_while(|w| {
             w.split_once('=').is_some_and(|(k, _)| {
-                !k.is_empty() && k.chars().all(|c| c.is_ascii_uppercase() || c == '_')
+                k.starts_with(|c: char| c.is_ascii_uppercase() || c == '_')
+                    && k.chars()
+                        .all(|c| c.is_ascii_uppercase() || c.is_ascii_digit() || c == '_')
             })
         })
         .collect();

@@ -8,7 +8,7 @@
 //! the nearest to the code's own cost, and steadier than a median of long runs
 //! (`benches/engine.rs`, criterion). The ratios printed are the targets' measures: the full
 //! chain against every random number it draws, the default chain against its three
-//! normals. With `ABLATION=1` the full chain is also timed without each of its terms in
+//! normals. With `ABLATION` set (to anything, e.g. `ABLATION=1`) the full chain is also timed without each of its terms in
 //! turn (slow noise, filter, temperature, saturation, turn-on bias, the counts stage): the
 //! difference from the full chain is what that term costs. `ONLY=text` runs just the cases
 //! whose name holds `text` (for a profiler). See docs/BENCHMARKS.md.
@@ -163,6 +163,10 @@ fn main() {
     // under `perf record`).
     if let Ok(only) = std::env::var("ONLY") {
         cases.retain(|(name, _)| name.contains(only.as_str()));
+        if cases.is_empty() {
+            eprintln!("ONLY={only}: no case's name holds it");
+            std::process::exit(2);
+        }
     }
     // Each round starts one case later, so that no case always follows the same one (a
     // case run right after another was measured up to 13 % faster than in the first slot).

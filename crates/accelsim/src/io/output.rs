@@ -747,8 +747,13 @@ impl NpyRows {
     fn pack_as_built(&self, line: &mut [u8], samples: &[Sample]) {
         let (scale, rate, first) = (self.scale, self.rate_hz, self.first);
         let n = samples.len();
+        debug_assert!(line.len() >= 32 * n, "32 bytes per row");
         let mut done = 0;
-        if first.checked_add(n as u64).is_some_and(|end| end < 1 << 52) {
+        // Every row number below `end` ≤ 2⁵² is below 2⁵²: the trick is exact for all.
+        if first
+            .checked_add(n as u64)
+            .is_some_and(|end| end <= 1 << 52)
+        {
             let mut dst = line.chunks_exact_mut(128);
             let mut src = samples.chunks_exact(4);
             for (k, (d, s)) in (&mut dst).zip(&mut src).enumerate() {
@@ -784,15 +789,15 @@ mod tests {
 
     #[test]
     fn npy_rows_are_the_bytes_of_one_row_at_a_time() {
-        // Row numbers from 0 and just below 2⁵² (where the four-row path stops and the
-        // remainder crosses into one-at-a-time conversion), chunk lengths around
-        // multiples of four, rates whose reciprocals are not exact.
+        // Row numbers from 0, and from just below 2⁵² (a chunk ending at or before 2⁵²
+        // takes the four-row path, one that goes past it is done one row at a time),
+        // chunk lengths around multiples of four, rates whose reciprocals are not exact.
         let samples: Vec<Sample> = (0..37)
             .map(|k| [k as f64 * 0.37 - 3.0, 1e-9 * k as f64, -(k as f64).sqrt()])
             .collect();
         for rate in [1000.0, 3.0, 1.0 / 7.0] {
             for first in [0u64, 5, (1 << 52) - 6, (1 << 52) + 3] {
-                for n in [0usize, 1, 3, 4, 5, 8, 37] {
+                for n in [0usize, 1, 2, 3, 4, 5, 6, 7, 8, 37] {
                     let s = &samples[..n];
                     let mut want = Vec::new();
                     for (k, x) in s.iter().enumerate() {

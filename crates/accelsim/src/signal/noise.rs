@@ -553,6 +553,7 @@ impl SlowAxis {
             // Updates of this term in (start, end]: the multiples of m there.
             // m is a power of two: shifts, not divisions (a 64-bit division costs tens of
             // cycles, and this runs for every term of every piece).
+            debug_assert!(t.m.is_power_of_two(), "intervals are powers of two");
             let log_m = t.m.trailing_zeros();
             let updates = ((end >> log_m) - (start >> log_m)) as usize;
             deltas.resize(updates, 0.0);

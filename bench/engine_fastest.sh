@@ -15,6 +15,12 @@ set -euo pipefail
 trap 'rc=$?; echo "engine_fastest.sh: FAILED (exit $rc) at line $LINENO: $BASH_COMMAND" >&2; exit $rc' ERR
 set -E
 
+# Older binaries as given, from the caller's folder (before the cd below).
+OLDER=()
+for b in "$@"; do
+    [ -x "$b" ] || { echo "engine_fastest.sh: $b is not an executable" >&2; exit 2; }
+    OLDER+=("$(realpath -- "$b")")
+done
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 ROUNDS=${ROUNDS:-5}
 FILTER=${FILTER:-'adxl335_still_1khz$|adxl335_full_chain_1khz$|baseline'}
@@ -24,7 +30,7 @@ bench_workdir engine-fastest
 print_machine
 this=$(cargo bench -p accelsim --bench engine --no-run 2>&1 | sed -n 's/.*Executable benches\/engine.rs (\(.*\))/\1/p')
 [ -x "$this" ] || { echo "could not build the engine bench" >&2; exit 1; }
-BINS=("$@" "$this")
+BINS=("${OLDER[@]}" "$this")
 RES=$WORK/res.tsv
 : >"$RES"
 for r in $(seq 1 "$ROUNDS"); do

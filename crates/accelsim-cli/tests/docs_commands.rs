@@ -15,8 +15,9 @@
 //! `examples/recordings/mpu6050-still-100hz-60s.csv`.
 //!
 //! Toolchain commands (`cargo test`, `cargo bench`, `cargo install`, `bash bench/…`,
-//! `scripts/fuzz.sh`; also after leading `NAME=value` settings) are not run here (they would build, benchmark or fuzz the workspace
-//! from inside its own test run); what they name is checked instead: every `--test NAME`
+//! `scripts/fuzz.sh`; also after leading `NAME=value` settings) are not run here (they
+//! would build, benchmark or fuzz the workspace from inside its own test run); what they
+//! name is checked instead: every `--test NAME`
 //! and `--bench NAME` is a file of the named package, every `--path DIR` and script path
 //! exists, every fuzz target named is a file of `fuzz/fuzz_targets/`. Python commands
 //! (`pip install ./python`, `python3 examples/python/….py`) are not run either: the folder

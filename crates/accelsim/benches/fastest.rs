@@ -17,9 +17,11 @@ use std::hint::black_box;
 use std::time::Instant;
 
 use accelsim::model::equations::ModelForm;
+use accelsim::signal::chain::OutputStage;
 use accelsim::signal::noise::SlowAxis;
-use accelsim::signal::sim::{Chain, Sample};
+use accelsim::signal::sim::{Chain, Sample, Simulator};
 use accelsim::stream::{stream, Process, StreamRng};
+use accelsim::world::scenario::Still;
 
 mod common;
 use common::*;
@@ -30,12 +32,8 @@ fn main() {
         .ok()
         .and_then(|r| r.parse().ok())
         .unwrap_or(3000);
-    let mut buf: Vec<Sample> = vec![[0.0; 3]; CHUNK];
-    let mut draws = buf.clone();
-    let mut still_buf = buf.clone();
-    let mut still = simulator(ModelForm::General, true);
+    let mut draws: Vec<Sample> = vec![[0.0; 3]; CHUNK];
     let (full, stage) = full_chain();
-    let mut chain = full();
     let sigma = [2.0e-2, 2.0e-2, 2.5e-2];
     let mut white: [StreamRng; 3] = [0, 1, 2].map(|axis| stream(0, 0, axis, Process::WhiteNoise));
     let mut slow: [StreamRng; 3] = [0, 1, 2].map(|axis| stream(0, 0, axis, Process::RandomWalk));
@@ -47,14 +45,7 @@ fn main() {
 
     type Case<'a> = (&'a str, Box<dyn FnMut() + 'a>);
     let mut cases: Vec<Case> = vec![
-        (
-            "adxl335_full_chain_1khz",
-            Box::new(|| {
-                assert_eq!(chain.fill(black_box(&mut buf[..])), CHUNK);
-                stage.convert_block(&mut buf);
-                black_box(&buf);
-            }),
-        ),
+        ("adxl335_full_chain_1khz", fill_case(full(), Some(stage))),
         (
             "baseline_rng_full_chain_draws",
             Box::new(|| {
@@ -70,10 +61,7 @@ fn main() {
         ),
         (
             "adxl335_still_1khz",
-            Box::new(|| {
-                assert_eq!(still.fill(black_box(&mut still_buf[..])), CHUNK);
-                black_box(&still_buf);
-            }),
+            fill_case(simulator(ModelForm::General, true), None),
         ),
         (
             "slow_noise_3_axes",
@@ -137,27 +125,9 @@ fn main() {
         ];
         for (name, ch) in without {
             let (make, stage) = full_chain_with(ch);
-            let mut sim = make();
-            let mut b: Vec<Sample> = vec![[0.0; 3]; CHUNK];
-            cases.push((
-                name,
-                Box::new(move || {
-                    assert_eq!(sim.fill(black_box(&mut b[..])), CHUNK);
-                    stage.convert_block(&mut b);
-                    black_box(&b);
-                }),
-            ));
+            cases.push((name, fill_case(make(), Some(stage))));
         }
-        let (make, _) = full_chain();
-        let mut sim = make();
-        let mut b: Vec<Sample> = vec![[0.0; 3]; CHUNK];
-        cases.push((
-            "  without the counts stage",
-            Box::new(move || {
-                assert_eq!(sim.fill(black_box(&mut b[..])), CHUNK);
-                black_box(&b);
-            }),
-        ));
+        cases.push(("  without the counts stage", fill_case(full(), None)));
     }
     // `ONLY=text`: just the cases whose name holds `text` (to profile one case, e.g.
     // under `perf record`).
@@ -195,4 +165,16 @@ fn main() {
     ) {
         println!("full chain / its draws {full:.2}; default chain / its 3 normals {default:.2}");
     }
+}
+
+/// A case: `CHUNK` samples of `sim`, converted by `stage` when there is one.
+fn fill_case(mut sim: Simulator<Still>, stage: Option<OutputStage>) -> Box<dyn FnMut()> {
+    let mut buf: Vec<Sample> = vec![[0.0; 3]; CHUNK];
+    Box::new(move || {
+        assert_eq!(sim.fill(black_box(&mut buf[..])), CHUNK);
+        if let Some(stage) = &stage {
+            stage.convert_block(&mut buf);
+        }
+        black_box(&buf);
+    })
 }

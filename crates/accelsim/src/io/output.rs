@@ -759,12 +759,8 @@ impl NpyRows {
             for (k, (d, s)) in (&mut dst).zip(&mut src).enumerate() {
                 let base = first + 4 * k as u64;
                 let t: [f64; 4] = std::array::from_fn(|j| small_u64_to_f64(base + j as u64) / rate);
-                for j in 0..4 {
-                    let row = &mut d[32 * j..32 * j + 32];
-                    row[0..8].copy_from_slice(&t[j].to_le_bytes());
-                    row[8..16].copy_from_slice(&(s[j][0] * scale).to_le_bytes());
-                    row[16..24].copy_from_slice(&(s[j][1] * scale).to_le_bytes());
-                    row[24..32].copy_from_slice(&(s[j][2] * scale).to_le_bytes());
+                for (j, row) in d.chunks_exact_mut(32).enumerate() {
+                    put_row(row, t[j], &s[j], scale);
                 }
             }
             done = n - n % 4;
@@ -774,13 +770,18 @@ impl NpyRows {
             .zip(&samples[done..])
             .enumerate()
         {
-            let t = (first + (done + k) as u64) as f64 / rate;
-            dst[0..8].copy_from_slice(&t.to_le_bytes());
-            dst[8..16].copy_from_slice(&(s[0] * scale).to_le_bytes());
-            dst[16..24].copy_from_slice(&(s[1] * scale).to_le_bytes());
-            dst[24..32].copy_from_slice(&(s[2] * scale).to_le_bytes());
+            put_row(dst, (first + (done + k) as u64) as f64 / rate, s, scale);
         }
     }
+}
+
+/// One row of the common NPY layout into its 32 bytes: `t`, then the axes times `scale`.
+#[inline(always)]
+fn put_row(row: &mut [u8], t: f64, s: &Sample, scale: f64) {
+    row[0..8].copy_from_slice(&t.to_le_bytes());
+    row[8..16].copy_from_slice(&(s[0] * scale).to_le_bytes());
+    row[16..24].copy_from_slice(&(s[1] * scale).to_le_bytes());
+    row[24..32].copy_from_slice(&(s[2] * scale).to_le_bytes());
 }
 
 #[cfg(test)]

@@ -339,7 +339,7 @@ const BLOCK: usize = 1 << 16;
 /// stays in cache.
 const TILE: usize = 2048;
 
-/// Σ (S[k+2m] − 2S[k+m] + S[k])² over k = start … start+len−1, in eight lanes (the lanes
+/// Σ (S\[k+2m\] − 2S\[k+m\] + S\[k\])² over k = start … start+len−1, in eight lanes (the lanes
 /// fix the order of every operation, so the result does not depend on the CPU).
 fn block_sum(s: &[f64], m: usize, start: usize, len: usize) -> f64 {
     block_sum_lanes(s, m, start, len)

@@ -620,7 +620,7 @@ type Prefix = ([f64; 3], [f64; 3]);
 /// The window sums of every position p = `from` … in order, a [`SumsBlock`] of [`BLOCK`]
 /// positions at a time (blocks start at multiples of [`BLOCK`]), as the samples from
 /// sample `from` on are pushed: with S1, S2 the prefix sums of (a − c) and (a − c)² (c
-/// the record's first sample, for precision), a = S1[p+L] − S1[p], b = S2[p+L] − S2[p].
+/// the record's first sample, for precision), a = S1\[p+L\] − S1\[p\], b = S2\[p+L\] − S2\[p\].
 /// Only the prefix sums of the current block and the L after it are kept (per axis, so
 /// that a and b of a block are one loop of subtractions). Started at `from` = 0 with zero
 /// sums, or again at a multiple of [`BLOCK`] with the prefix sums there (the same

@@ -256,16 +256,7 @@ impl Ahead {
         let mut done = 0;
         while done < m {
             if self.at == self.cur.len {
-                let next = self
-                    .full
-                    .get_mut()
-                    .expect("never locked, so never poisoned")
-                    .recv()
-                    .expect("the random-draw thread ended before the run did");
-                let used = std::mem::replace(&mut self.cur, next);
-                // The thread may have finished the run's draws and gone.
-                let _ = self.empty.send(used);
-                self.at = 0;
+                self.next_chunk();
             }
             let n = (m - done).min(self.cur.len - self.at);
             let (a, b) = (self.at, self.at + n);
@@ -285,6 +276,77 @@ impl Ahead {
         if let Some(local) = self.local.as_mut() {
             local.draw(eps, [&mut [], &mut [], &mut []], lp, m);
         }
+    }
+
+    /// The next `m` samples of what the thread computed, as views: of the chunk itself
+    /// when the `m` samples lie in one chunk (no copy: the caller works on them in place,
+    /// and they are not read again), else of `fallback`, into which they are copied. The
+    /// low-pass draws are copied into `lp` either way. `m` ≤ the fallback slices' length.
+    pub(crate) fn take_views<'a>(
+        &'a mut self,
+        fallback: ([&'a mut [f64]; 3], [&'a mut [f64]; 3]),
+        lp: &mut [Vec<f64>; 3],
+        m: usize,
+    ) -> ([&'a mut [f64]; 3], [&'a mut [f64]; 3]) {
+        if self.at == self.cur.len {
+            self.next_chunk();
+        }
+        if m > self.cur.len - self.at {
+            let ([e0, e1, e2], [s0, s1, s2]) = fallback;
+            let (e0, e1, e2) = (&mut e0[..m], &mut e1[..m], &mut e2[..m]);
+            let (s0, s1, s2) = (&mut s0[..m], &mut s1[..m], &mut s2[..m]);
+            self.take(
+                [&mut *e0, &mut *e1, &mut *e2],
+                [&mut *s0, &mut *s1, &mut *s2],
+                lp,
+                m,
+            );
+            return ([e0, e1, e2], [s0, s1, s2]);
+        }
+        let (a, b) = (self.at, self.at + m);
+        for (i, v) in lp.iter_mut().enumerate() {
+            let d = self.lp_draws[i];
+            v.resize(m * d, 0.0);
+            if self.white[i] {
+                v.copy_from_slice(&self.cur.lp[i][a * d..b * d]);
+            }
+        }
+        self.at = b;
+        let Chunk { eps, sx, .. } = &mut self.cur;
+        let [e0, e1, e2] = eps;
+        let eps = [&mut e0[a..b], &mut e1[a..b], &mut e2[a..b]];
+        let sx = if self.slow {
+            let [s0, s1, s2] = sx;
+            [&mut s0[a..b], &mut s1[a..b], &mut s2[a..b]]
+        } else {
+            let [s0, s1, s2] = fallback.1;
+            [&mut s0[..m], &mut s1[..m], &mut s2[..m]]
+        };
+        if let Some(local) = self.local.as_mut() {
+            let [e0, e1, e2] = eps;
+            local.draw(
+                [&mut *e0, &mut *e1, &mut *e2],
+                [&mut [], &mut [], &mut []],
+                lp,
+                m,
+            );
+            return ([e0, e1, e2], sx);
+        }
+        (eps, sx)
+    }
+
+    /// Hands the used chunk back to the thread and takes the next one.
+    fn next_chunk(&mut self) {
+        let next = self
+            .full
+            .get_mut()
+            .expect("never locked, so never poisoned")
+            .recv()
+            .expect("the random-draw thread ended before the run did");
+        let used = std::mem::replace(&mut self.cur, next);
+        // The thread may have finished the run's draws and gone.
+        let _ = self.empty.send(used);
+        self.at = 0;
     }
 }
 

@@ -370,12 +370,15 @@ impl<S: Scenario> Simulator<S> {
     }
 
     /// The full chain, a block of [`BLOCK`] samples at a time, structure-of-arrays: the
-    /// random draws, slow noise, temperature and true specific force of the block first
-    /// ([`FullChain::block_inputs`]), then the model output per axis in a tight scalar loop
-    /// over the block ([`FullChain::block_model`]), then the filter recursion, saturation
-    /// and mask ([`FullChain::block_output`]: the three axes' chains side by side, so their
-    /// latencies overlap). Every per-sample value depends only on the sample's index and
-    /// the streams' positions, so the output does not depend on the block or chunk size.
+    /// random draws and slow noise of the block first ([`RandomSource::draw`]), its
+    /// temperature and true specific force ([`FullChain::block_conditions`]), then the model
+    /// output per axis in a tight scalar loop over the block ([`FullChain::block_model`]),
+    /// then the filter recursion, saturation and mask ([`FullChain::block_output`]: the
+    /// three axes' chains side by side, so their latencies overlap). With a drawing thread,
+    /// the block's first steps are the thread's, and the rest works on them where the
+    /// thread wrote them ([`BlockIo`]: in its chunk, not copied out). Every per-sample
+    /// value depends only on the sample's index and the streams' positions, so the output
+    /// does not depend on the block or chunk size.
     fn fill_full(&mut self, out: &mut [Sample]) -> usize {
         let n = (self.remaining().min(out.len() as u64)) as usize;
         let st = self.full.as_mut().expect("full chain");
@@ -385,26 +388,34 @@ impl<S: Scenario> Simulator<S> {
         let mut start = self.next;
         for block in out[..n].chunks_mut(BLOCK) {
             let m = block.len();
-            match &mut self.randoms {
+            let BlockBuffers { eps, sx, cond } = &mut bufs;
+            let mut io = match &mut self.randoms {
                 Randoms::Inline(src) => {
-                    st.block_inputs(src, &self.scenario, &k, &mut bufs, start, m);
-                    st.block_model(&k, &mut bufs, m);
+                    let mut io = BlockIo::of(eps, sx, m);
+                    let (e, x) = io.parts();
+                    src.draw(e, x, &mut st.lowpass_eps, m);
+                    st.block_conditions(&self.scenario, &k, cond, start, m);
+                    st.block_model(&k, cond, &mut io, m);
+                    io
                 }
                 // The drawing thread has drawn the noise and, with `Model`, run the same
-                // two steps.
+                // two steps; the block is worked on where the thread left it (copied only
+                // when it spans two of the thread's chunks).
                 Randoms::Ahead(a) => {
-                    let [e0, e1, e2] = &mut bufs.eps;
-                    let [s0, s1, s2] = &mut bufs.sx;
-                    a.take([e0, e1, e2], [s0, s1, s2], &mut st.lowpass_eps, m);
-                    if !a.modelled() {
-                        st.block_conditions(&self.scenario, &k, &mut bufs, start, m);
-                        st.block_model(&k, &mut bufs, m);
+                    let modelled = a.modelled();
+                    let fallback = BlockIo::of(eps, sx, m);
+                    let (e, x) = a.take_views((fallback.eps, fallback.sx), &mut st.lowpass_eps, m);
+                    let mut io = BlockIo { eps: e, sx: x };
+                    if !modelled {
+                        st.block_conditions(&self.scenario, &k, cond, start, m);
+                        st.block_model(&k, cond, &mut io, m);
                     }
+                    io
                 }
                 Randoms::Taken => unreachable!("draw_ahead restores the randoms"),
-            }
-            st.apply_lowpass(&mut bufs.sx, m);
-            st.block_output(&k, &bufs, &mut z, block);
+            };
+            st.apply_lowpass(&mut io.sx, m);
+            st.block_output(&k, &io, &mut z, block);
             start += m as u64;
         }
         for (i, f) in st.filters.iter_mut().enumerate() {
@@ -502,10 +513,8 @@ struct BlockBuffers {
     eps: [[f64; BLOCK]; 3],
     /// Slow noise on input; the model output x on output (same axis, same sample).
     sx: [[f64; BLOCK]; 3],
-    /// True specific force, m/s².
-    force: [[f64; BLOCK]; 3],
-    /// ΔT = T − T₀, K.
-    temp: [f64; BLOCK],
+    /// The block's true specific force and temperature.
+    cond: Conditions,
 }
 
 impl Default for BlockBuffers {
@@ -513,9 +522,49 @@ impl Default for BlockBuffers {
         BlockBuffers {
             eps: [[0.0; BLOCK]; 3],
             sx: [[0.0; BLOCK]; 3],
-            force: [[0.0; BLOCK]; 3],
-            temp: [0.0; BLOCK],
+            cond: Conditions {
+                force: [[0.0; BLOCK]; 3],
+                temp: [0.0; BLOCK],
+            },
         }
+    }
+}
+
+/// The conditions of one block's samples.
+struct Conditions {
+    /// True specific force, m/s².
+    force: [[f64; BLOCK]; 3],
+    /// ΔT = T − T₀, K.
+    temp: [f64; BLOCK],
+}
+
+/// One block's `m` samples of noise and model values per axis, wherever they are kept (the
+/// calling thread's [`BlockBuffers`] or a chunk a drawing thread filled): `eps` the
+/// standard normal draws, `sx` the slow noise on input and the model output x on output.
+struct BlockIo<'a> {
+    eps: [&'a mut [f64]; 3],
+    sx: [&'a mut [f64]; 3],
+}
+
+impl<'a> BlockIo<'a> {
+    /// The first `m` samples of `eps` and `sx`.
+    fn of(eps: &'a mut [[f64; BLOCK]; 3], sx: &'a mut [[f64; BLOCK]; 3], m: usize) -> Self {
+        let [e0, e1, e2] = eps;
+        let [s0, s1, s2] = sx;
+        BlockIo {
+            eps: [&mut e0[..m], &mut e1[..m], &mut e2[..m]],
+            sx: [&mut s0[..m], &mut s1[..m], &mut s2[..m]],
+        }
+    }
+
+    /// Reborrows of `eps` and `sx`, as [`RandomSource::draw`] takes them.
+    fn parts(&mut self) -> ([&mut [f64]; 3], [&mut [f64]; 3]) {
+        let [e0, e1, e2] = &mut self.eps;
+        let [s0, s1, s2] = &mut self.sx;
+        (
+            [&mut **e0, &mut **e1, &mut **e2],
+            [&mut **s0, &mut **s1, &mut **s2],
+        )
     }
 }
 
@@ -592,30 +641,14 @@ fn eval_block<S: Scenario>(
 }
 
 impl FullChain {
-    /// Step 1 of a block: the standard normal draws, the slow noise (into `sx`), ΔT and the
-    /// true specific force of samples `start … start + m − 1`.
-    fn block_inputs<S: Scenario>(
-        &mut self,
-        randoms: &mut RandomSource,
-        scenario: &S,
-        k: &BlockConstants,
-        b: &mut BlockBuffers,
-        start: u64,
-        m: usize,
-    ) {
-        let [e0, e1, e2] = &mut b.eps;
-        let [s0, s1, s2] = &mut b.sx;
-        randoms.draw([e0, e1, e2], [s0, s1, s2], &mut self.lowpass_eps, m);
-        self.block_conditions(scenario, k, b, start, m);
-    }
-
-    /// Step 1 without the draws: ΔT and the true specific force of samples
+    /// Step 1 of a block, beside the draws ([`RandomSource::draw`]: the standard normals
+    /// and the slow noise): ΔT and the true specific force of samples
     /// `start … start + m − 1`.
     fn block_conditions<S: Scenario>(
         &mut self,
         scenario: &S,
         k: &BlockConstants,
-        b: &mut BlockBuffers,
+        b: &mut Conditions,
         start: u64,
         m: usize,
     ) {
@@ -643,22 +676,28 @@ impl FullChain {
         /// output; four samples per instruction where the CPU has AVX2 (the same bits:
         /// [`crate::signal::wide`]).
         fn block_model / block_model_avx2 / block_model_as_built
-            (&self, k: &BlockConstants, b: &mut BlockBuffers, m: usize)
+            (&self, k: &BlockConstants, b: &Conditions, io: &mut BlockIo<'_>, m: usize)
     }
 
     #[inline(always)]
-    fn block_model_as_built(&self, k: &BlockConstants, b: &mut BlockBuffers, m: usize) {
+    fn block_model_as_built(
+        &self,
+        k: &BlockConstants,
+        b: &Conditions,
+        io: &mut BlockIo<'_>,
+        m: usize,
+    ) {
         if k.form == ModelForm::General {
             for i in 0..3 {
                 general_axis(
                     i,
                     &k.prepared,
                     &b.force,
-                    &b.eps[i][..m],
+                    &io.eps[i][..m],
                     &b.temp[..m],
                     k.fixed_dt == Some(0.0),
                     [k.white[i], self.bias_tempco[i], self.scale_tempco[i]],
-                    &mut b.sx[i][..m],
+                    &mut io.sx[i][..m],
                 );
             }
             return;
@@ -667,14 +706,14 @@ impl FullChain {
             let d_t = b.temp[j];
             let f = Vector3::new(b.force[0][j], b.force[1][j], b.force[2][j]);
             let offset = Vector3::from_fn(|i, _| {
-                b.sx[i][j] + self.bias_tempco[i] * d_t + k.white[i] * b.eps[i][j]
+                io.sx[i][j] + self.bias_tempco[i] * d_t + k.white[i] * io.eps[i][j]
             });
             let mut cc = k.c;
             cc.b += self.turn_on;
             cc.dk_over_k += self.scale_tempco * d_t;
             let x = evaluate(k.form, &f, &offset, &cc);
             for i in 0..3 {
-                b.sx[i][j] = x[i];
+                io.sx[i][j] = x[i];
             }
         }
     }
@@ -686,16 +725,20 @@ impl FullChain {
     fn block_output(
         &mut self,
         k: &BlockConstants,
-        b: &BlockBuffers,
+        b: &BlockIo<'_>,
         z: &mut [f64; 3],
         block: &mut [Sample],
     ) {
         let (fa, fb, fq, lo, hi, mask) = (k.fa, k.fb, k.fq, k.lo, k.hi, k.mask);
+        // Views exactly as long as the block, so the indexing below needs no bounds checks.
+        let m = block.len();
+        let sx: [&[f64]; 3] = [0, 1, 2].map(|i| &b.sx[i][..m]);
+        let eps: [&[f64]; 3] = [0, 1, 2].map(|i| &b.eps[i][..m]);
         let mut k0 = 0;
         if !self.started && !block.is_empty() {
             // First sample: the filter starts stationary, z₀ = x₀ + σ_z·ε₀.
             for i in 0..3 {
-                z[i] = b.sx[i][0] + k.sigma_z[i] * b.eps[i][0];
+                z[i] = sx[i][0] + k.sigma_z[i] * eps[i][0];
             }
             block[0] = [0, 1, 2].map(|i| clamp_fast(z[i], lo[i], hi[i]) * mask[i]);
             self.started = true;
@@ -703,7 +746,7 @@ impl FullChain {
         }
         for (j, slot) in block.iter_mut().enumerate().skip(k0) {
             for i in 0..3 {
-                z[i] = fa[i] * z[i] + fb[i] * b.sx[i][j] + fq[i] * b.eps[i][j];
+                z[i] = fa[i] * z[i] + fb[i] * sx[i][j] + fq[i] * eps[i][j];
             }
             // A plain loop, not an array `map`: the map was not always inlined (its call
             // cost a fifth of the chain in some builds).
@@ -714,7 +757,7 @@ impl FullChain {
     }
 
     /// The lowpass axes' filters stepped over the block's first `m` model outputs, in place.
-    fn apply_lowpass(&mut self, sx: &mut [[f64; BLOCK]; 3], m: usize) {
+    fn apply_lowpass(&mut self, sx: &mut [&mut [f64]; 3], m: usize) {
         for (i, lp) in self.lowpass.iter_mut().enumerate() {
             if let Some(lp) = lp {
                 let d = lp.draws();
@@ -777,30 +820,41 @@ impl FullChain {
 }
 
 /// The drawing thread's work for the full chain ([`Simulator::draw_ahead`]): steps 1 and 2
-/// of [`Simulator::fill_full`] ([`FullChain::block_inputs`], [`FullChain::block_model`]) on
-/// its own copy of the chain, a block at a time, the draws `eps`, the model output in `sx`
-/// and the low-pass draws in `lp`: the same operations in the same order as in line.
+/// of [`Simulator::fill_full`] ([`RandomSource::draw`], [`FullChain::block_conditions`],
+/// [`FullChain::block_model`]) on its own copy of the chain, a block at a time, the draws
+/// in `eps`, the model output in `sx` (both written where they are handed over: the
+/// chunk's own memory) and the low-pass draws in `lp`: the same operations in the same
+/// order as in line.
 fn modelled_inputs<S: Scenario + Send + 'static>(
     mut st: FullChain,
     k: BlockConstants,
     scenario: S,
     mut src: RandomSource,
 ) -> Producer {
-    let mut bufs = Box::<BlockBuffers>::default();
+    let mut cond = Box::new(Conditions {
+        force: [[0.0; BLOCK]; 3],
+        temp: [0.0; BLOCK],
+    });
     let mut start = 0u64;
-    Box::new(move |eps, sx, lp, m| {
+    Box::new(move |[e0, e1, e2], [s0, s1, s2], lp, m| {
         let d = src.lp_draws();
         for (i, v) in lp.iter_mut().enumerate() {
             v.resize(m * d[i], 0.0);
         }
+        // Block by block, in the chunk's own memory (no copy).
         let mut done = 0;
         while done < m {
             let b = (m - done).min(BLOCK);
-            st.block_inputs(&mut src, &scenario, &k, &mut bufs, start, b);
-            st.block_model(&k, &mut bufs, b);
+            let r = done..done + b;
+            let mut io = BlockIo {
+                eps: [&mut e0[r.clone()], &mut e1[r.clone()], &mut e2[r.clone()]],
+                sx: [&mut s0[r.clone()], &mut s1[r.clone()], &mut s2[r]],
+            };
+            let (e, x) = io.parts();
+            src.draw(e, x, &mut st.lowpass_eps, b);
+            st.block_conditions(&scenario, &k, &mut cond, start, b);
+            st.block_model(&k, &cond, &mut io, b);
             for i in 0..3 {
-                eps[i][done..done + b].copy_from_slice(&bufs.eps[i][..b]);
-                sx[i][done..done + b].copy_from_slice(&bufs.sx[i][..b]);
                 lp[i][done * d[i]..(done + b) * d[i]].copy_from_slice(&st.lowpass_eps[i]);
             }
             start += b as u64;

@@ -1,7 +1,7 @@
 //! Running a loop compiled for the CPU's wider vector instructions where it has them.
 //!
 //! The crate is built for the baseline x86-64 (SSE2: two `f64` per instruction). Where the
-//! processor has AVX2 (four), [`with_avx2`] runs the same code compiled for it. It enables
+//! processor has AVX2 (four), the [`twin`] macro runs the same code compiled for it. It enables
 //! AVX2 only — not FMA — and Rust never fuses or reorders floating-point operations on its
 //! own, so every operation is the same IEEE 754 operation on the same operands: **the bits
 //! do not depend on the path** (the tests compare the two paths where the CPU has both).

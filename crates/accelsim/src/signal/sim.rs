@@ -730,23 +730,26 @@ impl FullChain {
         block: &mut [Sample],
     ) {
         let (fa, fb, fq, lo, hi, mask) = (k.fa, k.fb, k.fq, k.lo, k.hi, k.mask);
-        // Views exactly as long as the block, so the indexing below needs no bounds checks.
         let m = block.len();
-        let sx: [&[f64]; 3] = [0, 1, 2].map(|i| &b.sx[i][..m]);
-        let eps: [&[f64]; 3] = [0, 1, 2].map(|i| &b.eps[i][..m]);
+        let (x0, x1, x2) = (&b.sx[0][..m], &b.sx[1][..m], &b.sx[2][..m]);
+        let (e0, e1, e2) = (&b.eps[0][..m], &b.eps[1][..m], &b.eps[2][..m]);
         let mut k0 = 0;
         if !self.started && !block.is_empty() {
             // First sample: the filter starts stationary, z₀ = x₀ + σ_z·ε₀.
+            let (x, e) = ([x0[0], x1[0], x2[0]], [e0[0], e1[0], e2[0]]);
             for i in 0..3 {
-                z[i] = sx[i][0] + k.sigma_z[i] * eps[i][0];
+                z[i] = x[i] + k.sigma_z[i] * e[i];
             }
             block[0] = [0, 1, 2].map(|i| clamp_fast(z[i], lo[i], hi[i]) * mask[i]);
             self.started = true;
             k0 = 1;
         }
-        for (j, slot) in block.iter_mut().enumerate().skip(k0) {
+        // Every slice is `m` long, so indexing by j < m needs no bounds checks.
+        for j in k0..m {
+            let (x, e) = ([x0[j], x1[j], x2[j]], [e0[j], e1[j], e2[j]]);
+            let slot = &mut block[j];
             for i in 0..3 {
-                z[i] = fa[i] * z[i] + fb[i] * sx[i][j] + fq[i] * eps[i][j];
+                z[i] = fa[i] * z[i] + fb[i] * x[i] + fq[i] * e[i];
             }
             // A plain loop, not an array `map`: the map was not always inlined (its call
             // cost a fifth of the chain in some builds).

@@ -7,7 +7,7 @@
 //! the signal, so they can be drawn ahead of it; so can the true specific force, the
 //! temperature and the sensor equation, which depend only on them and the sample's time.
 //! [`crate::signal::sim::Simulator::draw_ahead`] starts a thread that computes the first
-//! (with [`crate::signal::sim::AheadWork::Noise`]) or both (`Model`) in chunks of 32 768
+//! (with [`crate::signal::sim::AheadWork::Noise`]) or both (`Model`) in chunks of 4096
 //! samples passed through a queue of three, while the calling thread runs the filters,
 //! saturation and output. Each stream is consumed in the same order either way, so the
 //! samples are the same bits at any thread count.
@@ -136,9 +136,13 @@ struct Chunk {
     len: usize,
 }
 
-/// Samples per chunk drawn ahead (large enough that handing a chunk over costs little
-/// beside drawing it; 8192 samples of a full chain are ≈ 0.4 MB).
-pub(crate) const AHEAD_CHUNK: usize = 32768;
+/// Samples per chunk drawn ahead: large enough that handing a chunk over costs little
+/// beside drawing it, small enough that the chunks in flight stay in a core's cache
+/// (4096 samples of draws and model values are 192 KB; with [`AHEAD_DEPTH`] queued, the
+/// one in use and the one being filled, ≈ 1 MB). Against 32 768, this cut the CPU time of
+/// a two-thread `simulate` by a fifth (docs/BENCHMARKS.md). A multiple of the consumer's
+/// block (256), so its blocks never span two chunks.
+pub(crate) const AHEAD_CHUNK: usize = 4096;
 /// Chunks queued ahead of the consumer.
 const AHEAD_DEPTH: usize = 3;
 

@@ -938,6 +938,9 @@ pub enum AheadWork {
 
 /// Samples per noise block in [`Simulator::fill`].
 const BLOCK: usize = 256;
+// A drawing thread's chunks hold whole blocks, so a block is copied only when the caller's
+// buffers are not whole blocks.
+const _: () = assert!(crate::signal::draws::AHEAD_CHUNK % BLOCK == 0);
 
 /// Running mean and standard deviation (Welford), per axis.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]

@@ -254,9 +254,7 @@ impl Ahead {
         lp: &mut [Vec<f64>; 3],
         m: usize,
     ) {
-        for (i, v) in lp.iter_mut().enumerate() {
-            v.resize(m * self.lp_draws[i], 0.0);
-        }
+        self.size_lp(lp, m);
         let mut done = 0;
         while done < m {
             if self.at == self.cur.len {
@@ -264,11 +262,10 @@ impl Ahead {
             }
             let n = (m - done).min(self.cur.len - self.at);
             let (a, b) = (self.at, self.at + n);
+            self.copy_lp(lp, done, n);
             for i in 0..3 {
                 if self.white[i] {
                     eps[i][done..done + n].copy_from_slice(&self.cur.eps[i][a..b]);
-                    let d = self.lp_draws[i];
-                    lp[i][done * d..(done + n) * d].copy_from_slice(&self.cur.lp[i][a * d..b * d]);
                 }
                 if self.slow {
                     sx[i][done..done + n].copy_from_slice(&self.cur.sx[i][a..b]);
@@ -277,8 +274,25 @@ impl Ahead {
             self.at = b;
             done += n;
         }
-        if let Some(local) = self.local.as_mut() {
-            local.draw(eps, [&mut [], &mut [], &mut []], lp, m);
+        draw_local(&mut self.local, eps, lp, m);
+    }
+
+    /// Sizes `lp` for `m` samples' low-pass draws.
+    fn size_lp(&self, lp: &mut [Vec<f64>; 3], m: usize) {
+        for (v, d) in lp.iter_mut().zip(self.lp_draws) {
+            v.resize(m * d, 0.0);
+        }
+    }
+
+    /// The low-pass draws of the current chunk's next `n` samples into `lp` from sample
+    /// `done` on, on the axes the thread draws (`lp` already sized for the whole take).
+    fn copy_lp(&self, lp: &mut [Vec<f64>; 3], done: usize, n: usize) {
+        let (a, b) = (self.at, self.at + n);
+        for (i, v) in lp.iter_mut().enumerate() {
+            let d = self.lp_draws[i];
+            if self.white[i] {
+                v[done * d..(done + n) * d].copy_from_slice(&self.cur.lp[i][a * d..b * d]);
+            }
         }
     }
 
@@ -307,14 +321,9 @@ impl Ahead {
             );
             return ([e0, e1, e2], [s0, s1, s2]);
         }
+        self.size_lp(lp, m);
+        self.copy_lp(lp, 0, m);
         let (a, b) = (self.at, self.at + m);
-        for (i, v) in lp.iter_mut().enumerate() {
-            let d = self.lp_draws[i];
-            v.resize(m * d, 0.0);
-            if self.white[i] {
-                v.copy_from_slice(&self.cur.lp[i][a * d..b * d]);
-            }
-        }
         self.at = b;
         let Chunk { eps, sx, .. } = &mut self.cur;
         let [e0, e1, e2] = eps;
@@ -326,17 +335,9 @@ impl Ahead {
             let [s0, s1, s2] = fallback.1;
             [&mut s0[..m], &mut s1[..m], &mut s2[..m]]
         };
-        if let Some(local) = self.local.as_mut() {
-            let [e0, e1, e2] = eps;
-            local.draw(
-                [&mut *e0, &mut *e1, &mut *e2],
-                [&mut [], &mut [], &mut []],
-                lp,
-                m,
-            );
-            return ([e0, e1, e2], sx);
-        }
-        (eps, sx)
+        let [e0, e1, e2] = eps;
+        draw_local(&mut self.local, [&mut *e0, &mut *e1, &mut *e2], lp, m);
+        ([e0, e1, e2], sx)
     }
 
     /// Hands the used chunk back to the thread and takes the next one.
@@ -351,6 +352,20 @@ impl Ahead {
         // The thread may have finished the run's draws and gone.
         let _ = self.empty.send(used);
         self.at = 0;
+    }
+}
+
+/// The white noise of the axes a drawing thread leaves out ([`Ahead`]'s `local`), drawn in
+/// line into `eps` and `lp` (nothing when the thread draws every axis). A function of the
+/// field, not a method, so that `eps` may be the chunk's own memory.
+fn draw_local(
+    local: &mut Option<Box<RandomSource>>,
+    eps: [&mut [f64]; 3],
+    lp: &mut [Vec<f64>; 3],
+    m: usize,
+) {
+    if let Some(local) = local.as_mut() {
+        local.draw(eps, [&mut [], &mut [], &mut []], lp, m);
     }
 }
 

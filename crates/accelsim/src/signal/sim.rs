@@ -522,10 +522,7 @@ impl Default for BlockBuffers {
         BlockBuffers {
             eps: [[0.0; BLOCK]; 3],
             sx: [[0.0; BLOCK]; 3],
-            cond: Conditions {
-                force: [[0.0; BLOCK]; 3],
-                temp: [0.0; BLOCK],
-            },
+            cond: Conditions::default(),
         }
     }
 }
@@ -536,6 +533,15 @@ struct Conditions {
     force: [[f64; BLOCK]; 3],
     /// ΔT = T − T₀, K.
     temp: [f64; BLOCK],
+}
+
+impl Default for Conditions {
+    fn default() -> Self {
+        Conditions {
+            force: [[0.0; BLOCK]; 3],
+            temp: [0.0; BLOCK],
+        }
+    }
 }
 
 /// One block's `m` samples of noise and model values per axis, wherever they are kept (the
@@ -834,10 +840,7 @@ fn modelled_inputs<S: Scenario + Send + 'static>(
     scenario: S,
     mut src: RandomSource,
 ) -> Producer {
-    let mut cond = Box::new(Conditions {
-        force: [[0.0; BLOCK]; 3],
-        temp: [0.0; BLOCK],
-    });
+    let mut cond = Box::<Conditions>::default();
     let mut start = 0u64;
     Box::new(move |[e0, e1, e2], [s0, s1, s2], lp, m| {
         let d = src.lp_draws();

@@ -131,7 +131,7 @@ fn engine(c: &mut Criterion) {
     // one Xoshiro256++ stream per axis as in the engine, scaled by σ and stored; the ratio
     // engine / baseline is the model's own overhead.
     let sigma = black_box([2.0e-2, 2.0e-2, 2.5e-2]);
-    let mut white: [StreamRng; 3] = [0, 1, 2].map(|axis| stream(0, 0, axis, Process::WhiteNoise));
+    let mut white = WhiteDraws::new();
     // Baseline of the full chain: every random number it draws, 3 white-noise normals per
     // sample and the slow terms' (bias instability and random walk of the full chain above,
     // `SlowAxis::draws_per_sample` per axis: 0.357 at 1 kHz), the slow ones from a stream
@@ -141,7 +141,7 @@ fn engine(c: &mut Criterion) {
     let mut slow_buf = vec![0.0f64; slow_draws];
     g.bench_function("baseline_rng_full_chain_draws", |b| {
         b.iter(|| {
-            three_normals(black_box(&mut buf[..]), sigma, &mut white);
+            white.three_normals(black_box(&mut buf[..]), sigma);
             for rng in slow.iter_mut() {
                 for v in black_box(&mut slow_buf[..]).iter_mut() {
                     *v = normal(rng);
@@ -153,7 +153,7 @@ fn engine(c: &mut Criterion) {
     });
     g.bench_function("baseline_rng_3normals", |b| {
         b.iter(|| {
-            three_normals(black_box(&mut buf[..]), sigma, &mut white);
+            white.three_normals(black_box(&mut buf[..]), sigma);
             black_box(&buf);
         })
     });

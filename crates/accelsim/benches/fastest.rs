@@ -35,7 +35,7 @@ fn main() {
     let mut draws: Vec<Sample> = vec![[0.0; 3]; CHUNK];
     let (full, stage) = full_chain();
     let sigma = [2.0e-2, 2.0e-2, 2.5e-2];
-    let mut white: [StreamRng; 3] = [0, 1, 2].map(|axis| stream(0, 0, axis, Process::WhiteNoise));
+    let mut white = WhiteDraws::new();
     let mut slow: [StreamRng; 3] = [0, 1, 2].map(|axis| stream(0, 0, axis, Process::RandomWalk));
     let mut slow_buf = vec![0.0f64; full_chain_slow_draws()];
     let noise = full_chain_params().slow_noise[0];
@@ -49,7 +49,7 @@ fn main() {
         (
             "baseline_rng_full_chain_draws",
             Box::new(|| {
-                three_normals(black_box(&mut draws[..]), sigma, &mut white);
+                white.three_normals(black_box(&mut draws[..]), sigma);
                 black_box(&draws);
                 for rng in slow.iter_mut() {
                     for v in black_box(&mut slow_buf[..]).iter_mut() {
@@ -74,12 +74,12 @@ fn main() {
         ),
     ];
     // The three normals alone, into a buffer of their own.
-    let mut white3: [StreamRng; 3] = [0, 1, 2].map(|axis| stream(0, 0, axis, Process::WhiteNoise));
+    let mut white3 = WhiteDraws::new();
     let mut buf3: Vec<Sample> = vec![[0.0; 3]; CHUNK];
     cases.push((
         "baseline_rng_3normals",
         Box::new(move || {
-            three_normals(black_box(&mut buf3[..]), sigma, &mut white3);
+            white3.three_normals(black_box(&mut buf3[..]), sigma);
             black_box(&buf3);
         }),
     ));

@@ -88,10 +88,18 @@ fn mix(mut z: u64) -> u64 {
     z ^ (z >> 31)
 }
 
+/// The key of the stream of `process` on `axis` (0, 1, 2) of part number `part` under
+/// `seed` (the formula in the module's documentation).
+pub fn key(seed: u64, part: u64, axis: usize, process: Process) -> u64 {
+    mix(mix(mix(mix(seed) ^ part) ^ axis as u64) ^ process.id())
+}
+
 /// The stream of `process` on `axis` (0, 1, 2) of part number `part` under `seed`.
+///
+/// The white noise draws its normals from
+/// [`NormalStream`](crate::signal::normals::NormalStream)s of the same keys instead.
 pub fn stream(seed: u64, part: u64, axis: usize, process: Process) -> StreamRng {
-    let key = mix(mix(mix(mix(seed) ^ part) ^ axis as u64) ^ process.id());
-    StreamRng::seed_from_u64(key)
+    StreamRng::seed_from_u64(key(seed, part, axis, process))
 }
 
 #[cfg(test)]

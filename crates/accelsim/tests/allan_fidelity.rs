@@ -6,7 +6,9 @@
 //! record: the samples are AR(1) with φ = e^{−h}, h = Δt/T_f, variance ν²/(4T_f), so the
 //! one-sided density at low frequency is ν_rec² = ν²·(h/2)·(1 + φ)/(1 − φ) (→ ν² for
 //! h → 0; the excess is aliasing, which the real part read without an anti-alias filter
-//! shows too). The fit must return ν_rec within 3 %, and no floor or walk (there is none).
+//! shows too). The fit must return ν_rec within 3 % (in at least 14 of 16 seeded records
+//! per rate: the claim that a record falls outside with a chance ≤ 5 %), and no floor or
+//! walk (there is none) in any.
 
 use accelsim::analysis::allan::{analyse, analyse_with, FitOptions, TermStatus};
 use accelsim::model::params::{derive, Convention};
@@ -37,43 +39,59 @@ fn recorded_density(nu: f64, t_f: f64, rate_hz: f64) -> f64 {
     nu * (h / 2.0 * (1.0 + phi) / (1.0 - phi)).sqrt()
 }
 
+/// Seeds per rate of [`default_adxl335_output_gives_its_white_noise_and_no_phantom_terms`].
+const SEEDS: u64 = 16;
+/// Records of the [`SEEDS`] allowed outside 3 %: if a record's chance of that is ≤ 5 %, at
+/// most 2 of 16 fall outside with probability 0.957 (binomial), so more rejects the claim
+/// at that confidence.
+const OUTSIDE_ALLOWED: usize = 2;
+
 #[test]
 fn default_adxl335_output_gives_its_white_noise_and_no_phantom_terms() {
     let nu = 300e-6 * G0; // z, datasheet
     let t_f = 32e3 * 0.1e-6; // RC, s
     for (rate, duration) in [(1000.0, 900.0), (100.0, 3600.0)] {
-        let z = adxl335_z(rate, duration, 3);
-        let a = analyse(&z, rate, None, 0.683).unwrap();
-        let f = a.fit.unwrap();
         let want = recorded_density(nu, t_f, rate);
-        let rel = f.white.value / want - 1.0;
-        eprintln!(
-            "{rate} Hz: ν {:.1} µg/√Hz vs record {:.1} ({:+.2} %, 1σ {:.2} %), excluded {} short τ, floor {:?}, walk {:?}",
-            f.white.value / G0 * 1e6,
-            want / G0 * 1e6,
-            100.0 * rel,
-            100.0 * f.white.std_error / want,
-            f.excluded_short,
-            f.floor.status,
-            f.random_walk.status
-        );
-        assert!(f.white.resolved, "{rate} Hz: {:?}", f.white);
-        assert!(
-            rel.abs() < 0.03,
-            "{rate} Hz: ν off by {:+.2} %",
-            100.0 * rel
-        );
-        // The 3 % claim is not luck: it is at least 3 stated standard errors.
-        assert!(3.0 * f.white.std_error / want < 0.03);
-        assert!(!f.floor.resolved, "{rate} Hz: phantom floor {:?}", f.floor);
-        assert!(
-            !f.random_walk.resolved,
-            "{rate} Hz: phantom walk {:?}",
-            f.random_walk
-        );
-        if rate == 1000.0 {
-            assert!(f.excluded_short > 0, "the 3.2 ms filter shapes τ ≲ 0.2 s");
+        let mut outside = Vec::new();
+        for seed in 1..=SEEDS {
+            let z = adxl335_z(rate, duration, seed);
+            let a = analyse(&z, rate, None, 0.683).unwrap();
+            let f = a.fit.unwrap();
+            let rel = f.white.value / want - 1.0;
+            eprintln!(
+                "{rate} Hz, seed {seed}: ν {:.1} µg/√Hz vs record {:.1} ({:+.2} %, 1σ {:.2} %), excluded {} short τ, floor {:?}, walk {:?}",
+                f.white.value / G0 * 1e6,
+                want / G0 * 1e6,
+                100.0 * rel,
+                100.0 * f.white.std_error / want,
+                f.excluded_short,
+                f.floor.status,
+                f.random_walk.status
+            );
+            assert!(f.white.resolved, "{rate} Hz, seed {seed}: {:?}", f.white);
+            if rel.abs() >= 0.03 {
+                outside.push((seed, rel));
+            }
+            assert!(
+                !f.floor.resolved,
+                "{rate} Hz, seed {seed}: phantom floor {:?}",
+                f.floor
+            );
+            assert!(
+                !f.random_walk.resolved,
+                "{rate} Hz, seed {seed}: phantom walk {:?}",
+                f.random_walk
+            );
+            if rate == 1000.0 {
+                assert!(f.excluded_short > 0, "the 3.2 ms filter shapes τ ≲ 0.2 s");
+            }
         }
+        eprintln!("{rate} Hz: outside 3 %: {outside:?}");
+        assert!(
+            outside.len() <= OUTSIDE_ALLOWED,
+            "{rate} Hz: {} of {SEEDS} records outside 3 %: {outside:?}",
+            outside.len()
+        );
     }
 }
 

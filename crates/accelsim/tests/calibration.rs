@@ -136,8 +136,8 @@ fn adxl335(seed: u64) -> Part {
 /// noise) tumbled through 16 poses held 4 s, 2 s turns, 100 Hz; calibrated; compared with
 /// the exact TPM image of the injected B, ΔK/K, N + k ([`Calibration::from_model`]).
 ///
-/// Bound. Each window mean has error σ_i/√n_w per axis, σ_i = ν_i·√(f_s/2) (ν = 150, 150,
-/// 300 µg/√Hz → σ = 1.06, 1.06, 2.12 mg), n_w ≈ 350 samples after trimming; the fit's
+/// Bound. Each window mean has error σ_i/√n_w per axis, σ_i = ν_i·√(f_s/2)·(1 + ΔK_i/K_i)
+/// (ν = 150, 150, 300 µg/√Hz → σ = 1.06, 1.06, 2.12 mg before the scale error), n_w ≈ 350 samples after trimming; the fit's
 /// first-order covariance propagates these (the library's Cov_noise, evaluated with the
 /// known σ_i rather than the measured ones). Each of the 9 × 20 = 180 errors must lie
 /// within 4σ_param: P(|z| > 4) = 6.3·10⁻⁵, so the chance that any fails by chance is
@@ -153,8 +153,11 @@ fn closed_loop_recovers_injected_errors_within_noise_bounds() {
     for seed in 0..20u64 {
         let part = adxl335(seed);
         let truth = Calibration::from_model(&part.coefficients).to_vector();
+        // The noise is added before the scale factor, so it leaves the part scaled by
+        // 1 + ΔK/K (a 3.3 % spread per axis over seeds at Normal3Sigma).
         let sigma = std::array::from_fn::<f64, 3, _>(|i| {
             white_sigma(part.noise_density_mps2_per_rthz[i], 100.0)
+                * (1.0 + part.coefficients.dk_over_k[i])
         });
         let motion = tumble(n_poses, 4.0, 2.0, seed, G_KYIV).unwrap();
         let duration = motion.duration_s();

@@ -6,10 +6,13 @@
 //! theory (the statistical tests do that). If one of these tests fails, the change is
 //! value-breaking: every seeded result users have recorded changes. Make such a change
 //! only deliberately, update the pins, and note it in CHANGELOG.md as value-breaking.
+//! (The samples' pins last changed when the white noise moved to four lanes per stream:
+//! CHANGELOG.md.)
 
 use accelsim::model::equations::ModelForm;
 use accelsim::model::params::{derive, Convention};
 use accelsim::model::part::{Instance, Part, Tolerance};
+use accelsim::signal::normals::NormalStream;
 use accelsim::signal::sim::{Sample, SimConfig, Simulator};
 use accelsim::stream::{stream, Process};
 use accelsim::world::scenario::{Orientation, Still};
@@ -19,10 +22,22 @@ use rand::Rng;
 /// `first_samples_of_a_seeded_adxl335_run_are_pinned`; decimal values in comments.
 const PINNED_SAMPLES: [[u64; 3]; 5] = [
     [0xc0061dc68585d5cc, 0xbfa6d4d8a94a7ef0, 0x401c94a7314aae26], // -2.7645388061016316, -0.04459263865032692, 7.1451690389472216
+    [0xc005ed1655f1ba45, 0xbfaa71d702ca87eb, 0x401c834ddd72731f], // -2.740765258254472, -0.05164977940627565, 7.128226719007926
+    [0xc005f3f67a8be56e, 0xbfaa500dfe2bc7ef, 0x401c6ddd2e73d585], // -2.7441224645560203, -0.051392018582092074, 7.107289052791548
+    [0xc0060336ba24b80e, 0xbfafb52b44e074e5, 0x401c8b8c276e864d], // -2.7515692274528254, -0.06192908492833186, 7.136276832695853
     [0xc005f659257d5f73, 0xbfaa795c7b78da64, 0x401c595cda1d5259], // -2.7452872208486325, -0.051707162925983124, 7.087268264808324
-    [0xc0061696bcbbfcde, 0xbfa655df38687d3e, 0x401c6a52b2368787], // -2.761029695975238, -0.04362390101982293, 7.103831085756503
-    [0xc005f52307ed9fd9, 0xbfa34cce53423115, 0x401c580ddbbb04ce], // -2.744695722521993, -0.03769535795535909, 7.08599036530468
-    [0xc00615b508f775e2, 0xbf99a3554b9a78f9, 0x401c99cc5a8c86f2], // -2.7605992031592317, -0.025037129153695912, 7.1501936100264505
+];
+
+/// First 5 draws of `NormalStream::new(1, 2, 0, Process::WhiteNoise)`, the white noise's
+/// normals (one from each lane, then lane 0 again); decimal values in the comment:
+/// -1.0858753988972816, 0.7832401288339633, -0.3868223453251236, -0.41730974905100876,
+/// 0.2630195201987704.
+const PINNED_NORMALS: [u64; 5] = [
+    0xbff15fbee1dcb76a,
+    0x3fe9104d9a4836e1,
+    0xbfd8c1b282a223a0,
+    0xbfdab533f31e7799,
+    0x3fd0d54fd35da734,
 ];
 
 /// First 3 outputs of `stream(1, 2, 0, Process::WhiteNoise)`.
@@ -78,6 +93,13 @@ fn first_samples_of_a_seeded_adxl335_run_are_pinned() {
             );
         }
     }
+}
+
+#[test]
+fn first_normals_of_a_white_noise_stream_are_pinned() {
+    let mut normals = NormalStream::new(1, 2, 0, Process::WhiteNoise);
+    let got: Vec<u64> = (0..5).map(|_| normals.next_normal().to_bits()).collect();
+    assert_eq!(got, PINNED_NORMALS);
 }
 
 #[test]

@@ -8,9 +8,10 @@ use accelsim::model::params::{derive, Convention, Params};
 use accelsim::model::part::{Instance, Part, Tolerance};
 use accelsim::signal::chain::{OutputStage, Stage, Temperature};
 use accelsim::signal::noise::SlowAxis;
+use accelsim::signal::normals::NormalStream;
 use accelsim::signal::sim::{Chain, Sample, SimConfig, Simulator};
 use accelsim::spec::catalog;
-use accelsim::stream::StreamRng;
+use accelsim::stream::{Process, StreamRng};
 use accelsim::world::scenario::{Orientation, Still};
 use rand_distr::{Distribution, StandardNormal};
 
@@ -115,15 +116,33 @@ pub fn full_chain_params() -> Params {
     params
 }
 
-/// Three scaled standard normals per sample, one stream per axis, interleaved.
-#[inline(always)]
-pub fn three_normals(buf: &mut [Sample], sigma: [f64; 3], [r0, r1, r2]: &mut [StreamRng; 3]) {
-    for slot in buf.iter_mut() {
-        *slot = [
-            sigma[0] * normal(r0),
-            sigma[1] * normal(r1),
-            sigma[2] * normal(r2),
-        ];
+/// The white noise's draws as the engine makes them: one [`NormalStream`] per axis.
+pub struct WhiteDraws {
+    streams: [NormalStream; 3],
+    scratch: [Vec<f64>; 3],
+}
+
+impl WhiteDraws {
+    /// The white-noise streams of seed 0, part 0.
+    pub fn new() -> WhiteDraws {
+        WhiteDraws {
+            streams: [0, 1, 2].map(|axis| NormalStream::new(0, 0, axis, Process::WhiteNoise)),
+            scratch: [vec![], vec![], vec![]],
+        }
+    }
+
+    /// Three scaled standard normals per sample: each axis's stream drawn into a buffer of
+    /// its own, then scaled into `buf`.
+    #[inline(always)]
+    pub fn three_normals(&mut self, buf: &mut [Sample], sigma: [f64; 3]) {
+        for (axis, (stream, scratch)) in self.streams.iter_mut().zip(&mut self.scratch).enumerate()
+        {
+            scratch.resize(buf.len(), 0.0);
+            stream.fill(scratch);
+            for (slot, e) in buf.iter_mut().zip(scratch.iter()) {
+                slot[axis] = sigma[axis] * e;
+            }
+        }
     }
 }
 

@@ -15,14 +15,12 @@
 use std::sync::mpsc::{channel, sync_channel, Receiver, Sender};
 use std::sync::Mutex;
 
-use rand_distr::{Distribution, StandardNormal};
-
 use crate::signal::noise::SlowAxis;
-use crate::stream::StreamRng;
+use crate::signal::normals::NormalStream;
 
 /// The streams themselves, drawn from in sample order.
 pub(crate) struct RandomSource {
-    rngs: [StreamRng; 3],
+    rngs: Box<[NormalStream; 3]>,
     /// The slow noise per axis (`None` when the run has no slow-noise stage).
     slow: Option<Box<[SlowAxis; 3]>>,
     /// Normal draws per sample of a low-pass axis (0: the axis takes one draw per sample
@@ -34,12 +32,12 @@ pub(crate) struct RandomSource {
 
 impl RandomSource {
     pub(crate) fn new(
-        rngs: [StreamRng; 3],
+        rngs: [NormalStream; 3],
         slow: Option<[SlowAxis; 3]>,
         lp_draws: [usize; 3],
     ) -> RandomSource {
         RandomSource {
-            rngs,
+            rngs: Box::new(rngs),
             slow: slow.map(Box::new),
             lp_draws,
             white: [true; 3],
@@ -105,16 +103,10 @@ impl RandomSource {
                 continue;
             }
             match self.lp_draws[i] {
-                0 => {
-                    for v in &mut buf[..m] {
-                        *v = normal(rng);
-                    }
-                }
+                0 => rng.fill(&mut buf[..m]),
                 d => {
                     lp[i].resize(m * d, 0.0);
-                    for v in lp[i].iter_mut() {
-                        *v = normal(rng);
-                    }
+                    rng.fill(&mut lp[i]);
                     buf[..m].fill(0.0);
                 }
             }
@@ -151,7 +143,7 @@ pub(crate) enum Randoms {
     /// Drawn by the caller, as needed.
     Inline(RandomSource),
     /// Computed ahead by another thread.
-    Ahead(Ahead),
+    Ahead(Box<Ahead>),
     /// Moved out for a moment ([`crate::signal::sim::Simulator::draw_ahead`]).
     Taken,
 }
@@ -367,9 +359,4 @@ fn draw_local(
     if let Some(local) = local.as_mut() {
         local.draw(eps, [&mut [], &mut [], &mut []], lp, m);
     }
-}
-
-#[inline(always)]
-fn normal(rng: &mut StreamRng) -> f64 {
-    StandardNormal.sample(rng)
 }

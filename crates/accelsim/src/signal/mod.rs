@@ -13,5 +13,6 @@ pub mod chain;
 pub mod draws;
 pub mod lowpass;
 pub mod noise;
+pub mod normals;
 pub mod sim;
 pub(crate) mod wide;

@@ -23,8 +23,9 @@ use crate::signal::chain::{clamp_fast, Filter, Temperature};
 use crate::signal::draws::{Ahead, Producer, RandomSource, Randoms};
 use crate::signal::lowpass::LowPass;
 use crate::signal::noise::{turn_on_bias, SlowAxis, SlowNoise};
+use crate::signal::normals::NormalStream;
 use crate::signal::wide::twin;
-use crate::stream::{stream, Process};
+use crate::stream::Process;
 use crate::world::scenario::Scenario;
 
 /// One output sample: specific force per axis, m/s² (absent axes are 0).
@@ -175,8 +176,9 @@ impl<S: Scenario> Simulator<S> {
         if n > 9.007_199_254_740_992e15 {
             return Err(SimError::TooLong(n));
         }
-        let rngs =
-            [0, 1, 2].map(|axis| stream(config.seed, config.part_index, axis, Process::WhiteNoise));
+        let rngs = [0, 1, 2].map(|axis| {
+            NormalStream::new(config.seed, config.part_index, axis, Process::WhiteNoise)
+        });
         let sigma = Vector3::from_fn(|i, _| {
             if config.noise {
                 white_sigma(part.noise_density_mps2_per_rthz[i], config.rate_hz)
@@ -240,7 +242,7 @@ impl<S: Scenario> Simulator<S> {
                 noise_ahead(src, ahead, self.total, full.is_some())
             }
         };
-        self.randoms = Randoms::Ahead(ahead);
+        self.randoms = Randoms::Ahead(Box::new(ahead));
         true
     }
 
@@ -1181,7 +1183,7 @@ mod tests {
                 let Randoms::Inline(src) = std::mem::replace(&mut s.randoms, Randoms::Taken) else {
                     unreachable!()
                 };
-                s.randoms = Randoms::Ahead(noise_ahead(src, ahead, s.total, true));
+                s.randoms = Randoms::Ahead(Box::new(noise_ahead(src, ahead, s.total, true)));
                 let got = bits(&collect(s, 40_000));
                 assert!(got == want, "anti-alias {anti_alias}, ahead {ahead:?}");
             }

@@ -128,7 +128,7 @@ fn engine(c: &mut Criterion) {
     }
 
     // Baseline: only the random numbers the engine needs, 3 standard normals per sample,
-    // one Xoshiro256++ stream per axis as in the engine, scaled by σ and stored; the ratio
+    // one `NormalStream` per axis as in the engine, scaled by σ and stored; the ratio
     // engine / baseline is the model's own overhead.
     let sigma = black_box([2.0e-2, 2.0e-2, 2.5e-2]);
     let mut white = WhiteDraws::new();

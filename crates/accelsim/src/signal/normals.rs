@@ -23,9 +23,9 @@
 //! ```
 //!
 //! with U, U₁, U₂ uniform from further outputs of the same lane (53 bits; U₁, U₂ ∈ (0, 1]).
-//! The AVX2 path ([`crate::signal::wide`]) takes the first line four lanes at a time and
-//! hands a lane that fails it to the same scalar code as the baseline path, so the two
-//! paths give the same bits.
+//! The AVX2 path (chosen at run time, as by `signal::wide`) takes the first line four lanes
+//! at a time and hands a lane that fails it to the same scalar code as the baseline path,
+//! so the two paths give the same bits.
 //!
 //! This replaced one Xoshiro256++ per stream through `rand_distr::StandardNormal` (the
 //! same method, one draw at a time) as the white noise's generator: a value-breaking
@@ -39,7 +39,7 @@ const R: f64 = 3.654152885361009;
 /// Lanes per stream.
 pub const LANES: usize = 4;
 
-/// Layer edges: x[0] = v/f(r), x[1] = r, …, x[256] = 0 (decreasing).
+/// Layer edges: `x[0] = v/f(r)`, `x[1] = r`, …, `x[256] = 0` (decreasing).
 const X: [f64; 257] = [
     3.91075795953709,
     3.654152885361009,
@@ -666,7 +666,7 @@ impl NormalStream {
         ((self.next_u64(l) >> 11) + 1) as f64 * (1.0 / (1u64 << 53) as f64)
     }
 
-    /// The ziggurat's layer i, u and x = u·X[i] of the output `w`.
+    /// The ziggurat's layer i, u and `x = u·X[i]` of the output `w`.
     #[inline(always)]
     fn layer(w: u64) -> (usize, f64, f64) {
         let i = (w & 0xff) as usize;

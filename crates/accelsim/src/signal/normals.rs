@@ -726,12 +726,17 @@ impl NormalStream {
         // SAFETY (every load and store below): `[u64; 4]` and each group of `out` are 32
         // bytes, read and written unaligned; the table indices are ≤ 255 + 1 < 257.
         let load = |w: &[u64; LANES]| unsafe { _mm256_loadu_si256(w.as_ptr().cast()) };
-        let (mut s0, mut s1, mut s2, mut s3) = (
-            load(&self.s[0]),
-            load(&self.s[1]),
-            load(&self.s[2]),
-            load(&self.s[3]),
-        );
+        let store = |v: __m256i, w: &mut [u64; LANES]| unsafe {
+            _mm256_storeu_si256(w.as_mut_ptr().cast(), v)
+        };
+        // The lanes' states between memory (`self.s`) and four registers.
+        let restore = |s: &[[u64; LANES]; 4]| [load(&s[0]), load(&s[1]), load(&s[2]), load(&s[3])];
+        let save = |regs: [__m256i; 4], s: &mut [[u64; LANES]; 4]| {
+            for (v, w) in regs.into_iter().zip(s.iter_mut()) {
+                store(v, w);
+            }
+        };
+        let [mut s0, mut s1, mut s2, mut s3] = restore(&self.s);
         let byte = _mm256_set1_epi64x(0xff);
         let one = _mm256_set1_epi64x(0x3FF0_0000_0000_0000);
         let three = _mm256_set1_pd(3.0);
@@ -761,13 +766,7 @@ impl NormalStream {
             unsafe { _mm256_storeu_pd(group.as_mut_ptr(), x) };
             let ok = _mm256_movemask_pd(inside);
             if ok != 0b1111 {
-                let store = |v: __m256i, w: &mut [u64; LANES]| unsafe {
-                    _mm256_storeu_si256(w.as_mut_ptr().cast(), v)
-                };
-                store(s0, &mut self.s[0]);
-                store(s1, &mut self.s[1]);
-                store(s2, &mut self.s[2]);
-                store(s3, &mut self.s[3]);
+                save([s0, s1, s2, s3], &mut self.s);
                 let mut words = [0u64; LANES];
                 store(w, &mut words);
                 for (l, v) in group.iter_mut().enumerate() {
@@ -775,21 +774,10 @@ impl NormalStream {
                         *v = self.rest(l, words[l]);
                     }
                 }
-                (s0, s1, s2, s3) = (
-                    load(&self.s[0]),
-                    load(&self.s[1]),
-                    load(&self.s[2]),
-                    load(&self.s[3]),
-                );
+                [s0, s1, s2, s3] = restore(&self.s);
             }
         }
-        let store = |v: __m256i, w: &mut [u64; LANES]| unsafe {
-            _mm256_storeu_si256(w.as_mut_ptr().cast(), v)
-        };
-        store(s0, &mut self.s[0]);
-        store(s1, &mut self.s[1]);
-        store(s2, &mut self.s[2]);
-        store(s3, &mut self.s[3]);
+        save([s0, s1, s2, s3], &mut self.s);
     }
 }
 

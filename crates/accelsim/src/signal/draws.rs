@@ -68,11 +68,12 @@ impl RandomSource {
     }
 
     /// What drawing costs per sample on each axis's white-noise stream and on the slow
-    /// noise, in instructions (callgrind, an x86-64 build of 2026-12-21: ≈ 42 per normal
-    /// drawn and stored, ≈ 15 per sample for an axis's slow-noise interpolation and ≈ 60
-    /// per slow-term update). A guide for dividing the work between threads, nothing more.
+    /// noise, in instructions (callgrind on x86-64 with AVX2: ≈ 14 per normal drawn and
+    /// stored by the four-lane generator, 2026-12-23, against 42 before; ≈ 15 per sample
+    /// for an axis's slow-noise interpolation and ≈ 60 per slow-term update, 2026-12-21).
+    /// A guide for dividing the work between threads, nothing more.
     pub(crate) fn costs(&self) -> ([f64; 3], f64) {
-        let white = [0, 1, 2].map(|i| 42.0 * self.lp_draws[i].max(1) as f64);
+        let white = [0, 1, 2].map(|i| 14.0 * self.lp_draws[i].max(1) as f64);
         let slow = self.slow.as_ref().map_or(0.0, |axes| {
             axes.iter()
                 .filter(|a| a.is_active())

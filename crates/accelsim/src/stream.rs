@@ -80,12 +80,19 @@ impl Process {
     }
 }
 
-/// SplitMix64's output function (a bijective 64-bit mixer).
+/// SplitMix64's output function (a bijective 64-bit mixer): the first output of the
+/// sequence seeded with `z`.
 fn mix(mut z: u64) -> u64 {
-    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
+    splitmix64(&mut z)
+}
+
+/// One step of SplitMix64: advances the state `z` and returns its next output.
+pub(crate) fn splitmix64(z: &mut u64) -> u64 {
+    *z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    let mut x = *z;
+    x = (x ^ (x >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    x = (x ^ (x >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    x ^ (x >> 31)
 }
 
 /// The key of the stream of `process` on `axis` (0, 1, 2) of part number `part` under

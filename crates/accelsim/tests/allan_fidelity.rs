@@ -53,6 +53,7 @@ fn default_adxl335_output_gives_its_white_noise_and_no_phantom_terms() {
     for (rate, duration) in [(1000.0, 900.0), (100.0, 3600.0)] {
         let want = recorded_density(nu, t_f, rate);
         let mut outside = Vec::new();
+        let mut sigmas = Vec::new();
         for seed in 1..=SEEDS {
             let z = adxl335_z(rate, duration, seed);
             let a = analyse(&z, rate, None, 0.683).unwrap();
@@ -72,6 +73,7 @@ fn default_adxl335_output_gives_its_white_noise_and_no_phantom_terms() {
             if rel.abs() >= 0.03 {
                 outside.push((seed, rel));
             }
+            sigmas.push(f.white.std_error / want);
             assert!(
                 !f.floor.resolved,
                 "{rate} Hz, seed {seed}: phantom floor {:?}",
@@ -91,6 +93,15 @@ fn default_adxl335_output_gives_its_white_noise_and_no_phantom_terms() {
             outside.len() <= OUTSIDE_ALLOWED,
             "{rate} Hz: {} of {SEEDS} records outside 3 %: {outside:?}",
             outside.len()
+        );
+        // The 3 % claim is not luck: for the typical record (the median stated 1σ) it is at
+        // least 3 stated standard errors.
+        sigmas.sort_by(f64::total_cmp);
+        let median = 0.5 * (sigmas[sigmas.len() / 2 - 1] + sigmas[sigmas.len() / 2]);
+        assert!(
+            3.0 * median < 0.03,
+            "{rate} Hz: median stated 1σ {:.2} %",
+            100.0 * median
         );
     }
 }

@@ -137,9 +137,9 @@ fn adxl335(seed: u64) -> Part {
 /// the exact TPM image of the injected B, ΔK/K, N + k ([`Calibration::from_model`]).
 ///
 /// Bound. Each window mean has error σ_i/√n_w per axis, σ_i = ν_i·√(f_s/2)·(1 + ΔK_i/K_i)
-/// (ν = 150, 150, 300 µg/√Hz → σ = 1.06, 1.06, 2.12 mg before the scale error), n_w ≈ 350 samples after trimming; the fit's
-/// first-order covariance propagates these (the library's Cov_noise, evaluated with the
-/// known σ_i rather than the measured ones). Each of the 9 × 20 = 180 errors must lie
+/// (ν = 150, 150, 300 µg/√Hz → σ = 1.06, 1.06, 2.12 mg before the scale error), n_w ≈ 350
+/// samples after trimming; the fit's first-order covariance propagates these (the
+/// library's Cov_noise, evaluated with the known σ_i rather than the measured ones). Each of the 9 × 20 = 180 errors must lie
 /// within 4σ_param: P(|z| > 4) = 6.3·10⁻⁵, so the chance that any fails by chance is
 /// ≤ 180 × 6.3·10⁻⁵ = 1.1 % (Bonferroni). And σ_param must be small against the injected
 /// errors: σ_b < 1 % of the bias bound, σ_K < 1 % of the scale bound, σ_T < 10 % of the

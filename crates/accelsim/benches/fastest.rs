@@ -40,8 +40,10 @@ fn main() {
     let mut slow_buf = vec![0.0f64; full_chain_slow_draws()];
     let noise = full_chain_params().slow_noise[0];
     let axes = [0, 1, 2].map(|i| SlowAxis::new(&noise, 0, 0, i, 1.0 / RATE_HZ, 4e-4));
-    let mut in_turn = axes;
+    let mut in_turn = axes.clone();
+    let mut lockstep = axes;
     let mut out = [0, 1, 2].map(|_| vec![0.0f64; CHUNK]);
+    let mut out_turn = out.clone();
 
     type Case<'a> = (&'a str, Box<dyn FnMut() + 'a>);
     let mut cases: Vec<Case> = vec![
@@ -66,10 +68,18 @@ fn main() {
         (
             "slow_noise_3_axes",
             Box::new(|| {
-                for (ax, v) in in_turn.iter_mut().zip(out.iter_mut()) {
+                let [o0, o1, o2] = &mut out;
+                SlowAxis::fill_three(&mut lockstep, [o0, o1, o2]);
+                black_box(&out);
+            }),
+        ),
+        (
+            "slow_noise_axis_by_axis",
+            Box::new(|| {
+                for (ax, v) in in_turn.iter_mut().zip(out_turn.iter_mut()) {
                     ax.fill(v);
                 }
-                black_box(&out);
+                black_box(&out_turn);
             }),
         ),
     ];

@@ -113,9 +113,8 @@ impl RandomSource {
             }
         }
         if let Some(slow) = self.slow.as_mut() {
-            for (axis, buf) in slow.iter_mut().zip(sx) {
-                axis.fill(&mut buf[..m]);
-            }
+            let [s0, s1, s2] = sx;
+            SlowAxis::fill_three(slow, [&mut s0[..m], &mut s1[..m], &mut s2[..m]]);
         }
     }
 }

@@ -328,33 +328,59 @@ fn pow2_floor(x: f64) -> u64 {
     }
 }
 
-/// A run of lone update instants `N` samples apart (see [`SlowAxis::fill`]): at each the
-/// slope moves by the next of `deltas`, then the next `N` samples (fewer at the end of
-/// `out`) are written from `p` on, each the running total, which then moves by the slope.
+/// The next samples of `A` axes in lockstep, from position `p` to `q` of each of `outs`:
+/// each the axis's running total, which then moves by its slope. The axes' chains are
+/// independent, so writing them side by side overlaps their latencies; each axis's values
+/// are those it would get alone.
+// Indexed loops on purpose: parallel per-axis arrays, indexed by axis.
+#[allow(clippy::needless_range_loop)]
 #[inline(always)]
-fn lone_run<const N: usize>(
-    out: &mut [f64],
-    deltas: &[f64],
-    (p, slope, total): (&mut usize, &mut f64, &mut f64),
+fn write_run<const A: usize>(
+    outs: &mut [&mut [f64]; A],
+    (p, q): (usize, usize),
+    slope: &[f64; A],
+    total: &mut [f64; A],
 ) {
-    for &d in deltas {
-        *slope += d;
-        match out.get_mut(*p..*p + N) {
-            Some(w) => {
-                let w: &mut [f64; N] = w.try_into().expect("N values");
-                for v in w {
-                    *v = *total;
-                    *total += *slope;
+    let w = outs.each_mut().map(|o| &mut o[p..q]);
+    for j in 0..q - p {
+        for a in 0..A {
+            w[a][j] = total[a];
+            total[a] += slope[a];
+        }
+    }
+}
+
+/// A run of lone update instants `N` samples apart on `A` axes in lockstep (see
+/// [`SlowAxis::fill`]): at each, every axis's slope moves by the next of its `deltas`, then
+/// the next `N` samples (fewer at the end of `outs`) are written from `p` on, each the
+/// axis's running total, which then moves by the slope.
+// Indexed loops on purpose: parallel per-axis arrays, indexed by axis.
+#[allow(clippy::needless_range_loop)]
+#[inline(always)]
+fn lone_run<const N: usize, const A: usize>(
+    outs: &mut [&mut [f64]; A],
+    deltas: [&[f64]; A],
+    (p, slope, total): (&mut usize, &mut [f64; A], &mut [f64; A]),
+) {
+    let len = outs[0].len();
+    for k in 0..deltas[0].len() {
+        for a in 0..A {
+            slope[a] += deltas[a][k];
+        }
+        if *p + N <= len {
+            let w: [&mut [f64; N]; A] = outs
+                .each_mut()
+                .map(|o| (&mut o[*p..*p + N]).try_into().expect("N values"));
+            for j in 0..N {
+                for a in 0..A {
+                    w[a][j] = total[a];
+                    total[a] += slope[a];
                 }
-                *p += N;
             }
-            None => {
-                for v in &mut out[*p..] {
-                    *v = *total;
-                    *total += *slope;
-                }
-                *p = out.len();
-            }
+            *p += N;
+        } else {
+            write_run(outs, (*p, len), slope, total);
+            *p = len;
         }
     }
 }
@@ -511,6 +537,20 @@ impl SlowAxis {
         !self.terms.is_empty()
     }
 
+    /// The step between the instants [`write_piece`] visits and the mask of the lone ones
+    /// among them (`i & lone != 0`: only the first term is due): the shortest update
+    /// interval (at most [`RESYNC`]) and the next one, less 1 (0 when the first is beyond
+    /// RESYNC). Axes with the same pair have their instants and lone runs in common.
+    fn instants(&self) -> (u64, u64) {
+        let m0 = self.terms[0].m;
+        let lone = if m0 <= RESYNC {
+            self.terms.get(1).map_or(RESYNC, |t| t.m.min(RESYNC)) - 1
+        } else {
+            0
+        };
+        (m0.min(RESYNC), lone)
+    }
+
     /// Writes the next `out.len()` values (m/s²).
     ///
     /// The total moves by its slope every sample; at an update instant i the terms due
@@ -531,15 +571,49 @@ impl SlowAxis {
             return;
         }
         for piece in out.chunks_mut(FILL_PIECE) {
-            self.fill_piece(piece);
+            self.record(piece.len());
+            write_piece([self], [piece]);
         }
     }
 
-    fn fill_piece(&mut self, out: &mut [f64]) {
+    /// [`SlowAxis::fill`] of three axes, `outs[i]` from `axes[i]`: the same values, bit for
+    /// bit. Where the axes' most frequent instants coincide (the same two shortest update
+    /// intervals: the usual case, one noise design on every axis, whatever each axis's
+    /// random-walk interval) and they stand at the same sample, the samples of the three
+    /// are written side by side, so that the three running sums' latencies overlap;
+    /// otherwise each axis is filled in turn.
+    pub fn fill_three(axes: &mut [SlowAxis; 3], outs: [&mut [f64]; 3]) {
+        let [a0, a1, a2] = axes;
+        let same = |a: &SlowAxis, b: &SlowAxis| {
+            a.is_active() && b.is_active() && a.index == b.index && a.instants() == b.instants()
+        };
+        let n = outs[0].len();
+        let lockstep = same(a0, a1) && same(a0, a2) && outs.iter().all(|o| o.len() == n);
+        if !lockstep {
+            for (axis, out) in axes.iter_mut().zip(outs) {
+                axis.fill(out);
+            }
+            return;
+        }
+        let [o0, o1, o2] = outs;
+        for ((p0, p1), p2) in o0
+            .chunks_mut(FILL_PIECE)
+            .zip(o1.chunks_mut(FILL_PIECE))
+            .zip(o2.chunks_mut(FILL_PIECE))
+        {
+            for a in [&mut *a0, &mut *a1, &mut *a2] {
+                a.record(p0.len());
+            }
+            write_piece([&mut *a0, &mut *a1, &mut *a2], [p0, p1, p2]);
+        }
+    }
+
+    /// Pass 1 of a piece of `len` samples from the current position: every term's updates
+    /// at its instants in (start, end], their slope changes in `deltas`, and its state at
+    /// each [`RESYNC`] instant there in `snaps`.
+    fn record(&mut self, len: usize) {
         let start = self.index;
-        let end = start + out.len() as u64;
-        // Pass 1: every term's updates at its instants in (start, end], and its state at
-        // each RESYNC instant there.
+        let end = start + len as u64;
         let n_terms = self.terms.len();
         self.snaps.clear();
         let first_resync = next_multiple(start, RESYNC);
@@ -574,85 +648,107 @@ impl SlowAxis {
             }
             t.advance_recording(&mut deltas[filled..]);
         }
-        // Pass 2: the samples, with the slope changes applied at each instant. Most
-        // instants are the first term's alone (not a multiple of the second term's m nor of
-        // RESYNC): those take one addition.
-        let m0 = self.terms[0].m;
-        let step = m0.min(RESYNC);
-        let lone = if m0 <= RESYNC {
-            self.terms.get(1).map_or(RESYNC, |t| t.m.min(RESYNC)) - 1
-        } else {
-            0
-        };
-        let used = &mut self.used;
-        used.clear();
-        used.resize(n_terms, 0);
-        let (mut total, mut slope) = (self.total, self.slope);
-        let step_len = step as usize;
-        let write = |out: &mut [f64], slope: f64, total: &mut f64| {
-            for v in out {
-                *v = *total;
-                *total += slope;
-            }
-        };
-        // The samples before the first instant.
-        let mut i = next_multiple(start, step);
-        let mut p = (i.min(end) - start) as usize;
-        write(&mut out[..p], slope, &mut total);
-        let mut resync = 0usize;
-        while i <= end {
-            if i & lone != 0 {
-                // A run of lone instants: i, i + step, … before the next multiple of the
-                // second term's m (or RESYNC), and not after the end.
-                let stop = next_multiple(i, lone + 1).min(end + 1);
-                // ⌈(stop − i)/step⌉, step a power of two.
-                let count = ((stop - i + step - 1) >> step.trailing_zeros()) as usize;
-                let d = &self.deltas[0][used[0]..used[0] + count];
-                let state = (&mut p, &mut slope, &mut total);
-                // The usual step lengths as straight-line code.
-                match step_len {
-                    1 => lone_run::<1>(out, d, state),
-                    2 => lone_run::<2>(out, d, state),
-                    4 => lone_run::<4>(out, d, state),
-                    8 => lone_run::<8>(out, d, state),
-                    _ => {
-                        for &d in d {
-                            slope += d;
-                            let q = (p + step_len).min(out.len());
-                            write(&mut out[p..q], slope, &mut total);
-                            p = q;
+    }
+}
+
+/// Pass 2 of a piece, on `A` axes in lockstep, each after its [`SlowAxis::record`] of the
+/// piece (`outs[a]` its samples; every axis at the same sample, with the same
+/// [`SlowAxis::instants`]): the samples, with the slope changes applied at each
+/// instant. Most instants are the first term's alone (not a multiple of the second term's
+/// m nor of RESYNC): those take one addition per axis.
+// Indexed loops on purpose: parallel per-axis arrays, indexed by axis.
+#[allow(clippy::needless_range_loop)]
+fn write_piece<const A: usize>(axes: [&mut SlowAxis; A], mut outs: [&mut [f64]; A]) {
+    let start = axes[0].index;
+    let len = outs[0].len();
+    let end = start + len as u64;
+    let (step, lone) = axes[0].instants();
+    debug_assert!(axes
+        .iter()
+        .all(|a| a.instants() == (step, lone) && a.index == start));
+    // How many of each term's recorded changes are applied, per axis.
+    let mut used: [Vec<usize>; A] = std::array::from_fn(|a| {
+        let mut u = std::mem::take(&mut axes[a].used);
+        u.clear();
+        u.resize(axes[a].terms.len(), 0);
+        u
+    });
+    let mut total: [f64; A] = std::array::from_fn(|a| axes[a].total);
+    let mut slope: [f64; A] = std::array::from_fn(|a| axes[a].slope);
+    let step_len = step as usize;
+    // The samples before the first instant.
+    let mut i = next_multiple(start, step);
+    let mut p = (i.min(end) - start) as usize;
+    write_run(&mut outs, (0, p), &slope, &mut total);
+    let mut resync = 0usize;
+    while i <= end {
+        if i & lone != 0 {
+            // A run of lone instants: i, i + step, … before the next multiple of the
+            // second term's m (or RESYNC), and not after the end.
+            let stop = next_multiple(i, lone + 1).min(end + 1);
+            // ⌈(stop − i)/step⌉, step a power of two.
+            let count = ((stop - i + step - 1) >> step.trailing_zeros()) as usize;
+            let d: [&[f64]; A] =
+                std::array::from_fn(|a| &axes[a].deltas[0][used[a][0]..used[a][0] + count]);
+            let state = (&mut p, &mut slope, &mut total);
+            // The usual step lengths as straight-line code.
+            match step_len {
+                1 => lone_run::<1, A>(&mut outs, d, state),
+                2 => lone_run::<2, A>(&mut outs, d, state),
+                4 => lone_run::<4, A>(&mut outs, d, state),
+                8 => lone_run::<8, A>(&mut outs, d, state),
+                _ => {
+                    for k in 0..count {
+                        for a in 0..A {
+                            slope[a] += d[a][k];
                         }
+                        let q = (p + step_len).min(len);
+                        write_run(&mut outs, (p, q), &slope, &mut total);
+                        p = q;
                     }
                 }
-                used[0] += count;
-                i += count as u64 * step;
-                continue;
             }
-            for (ti, t) in self.terms.iter().enumerate() {
+            for u in &mut used {
+                u[0] += count;
+            }
+            i += count as u64 * step;
+            continue;
+        }
+        for a in 0..A {
+            for (ti, t) in axes[a].terms.iter().enumerate() {
                 if i & (t.m - 1) != 0 {
                     break;
                 }
-                slope += self.deltas[ti][used[ti]];
-                used[ti] += 1;
+                slope[a] += axes[a].deltas[ti][used[a][ti]];
+                used[a][ti] += 1;
             }
-            if i & (RESYNC - 1) == 0 {
-                let snaps = &self.snaps[resync * n_terms..(resync + 1) * n_terms];
-                total = snaps
+        }
+        if i & (RESYNC - 1) == 0 {
+            for a in 0..A {
+                let ax = &*axes[a];
+                let n_terms = ax.terms.len();
+                let snaps = &ax.snaps[resync * n_terms..(resync + 1) * n_terms];
+                total[a] = snaps
                     .iter()
-                    .zip(&self.terms)
+                    .zip(&ax.terms)
                     .map(|(&(at, sl), t)| at + sl * (i & (t.m - 1)) as f64)
                     .sum();
-                slope = snaps.iter().map(|s| s.1).sum();
-                resync += 1;
+                slope[a] = snaps.iter().map(|s| s.1).sum();
             }
-            let q = (p + step_len).min(out.len());
-            write(&mut out[p..q], slope, &mut total);
-            p = q;
-            i += step;
+            resync += 1;
         }
-        self.total = total;
-        self.slope = slope;
-        self.index = end;
+        let q = (p + step_len).min(len);
+        write_run(&mut outs, (p, q), &slope, &mut total);
+        p = q;
+        i += step;
+    }
+    for a in 0..A {
+        axes[a].total = total[a];
+        axes[a].slope = slope[a];
+        axes[a].index = end;
+    }
+    for (a, u) in used.into_iter().enumerate() {
+        axes[a].used = u;
     }
 }
 
@@ -892,6 +988,124 @@ mod tests {
                     &pieces[..pieces.len().min(5)]
                 );
             }
+        }
+    }
+
+    #[test]
+    fn three_axes_in_lockstep_are_each_axis_alone_bit_for_bit() {
+        // One design on all three axes (lockstep: 1 kHz with fast terms, 1 Hz with averaged
+        // terms, a lone slow term beyond RESYNC), and designs that differ between axes
+        // (their instants differ: each axis in turn); pieces of 1, odd and longer than
+        // FILL_PIECE, and starting from different positions.
+        let a = SlowNoise {
+            instability_floor_mps2: 4e-4,
+            instability_band_s: (1.0, 1000.0),
+            gauss_markov: (0.0, 0.0),
+            random_walk_mps2_rthz: 3e-5,
+        };
+        let b = SlowNoise {
+            instability_floor_mps2: 1e-3,
+            instability_band_s: (0.1, 100.0),
+            gauss_markov: (1e-3, 5.0),
+            random_walk_mps2_rthz: 1e-4,
+        };
+        let c = SlowNoise {
+            instability_floor_mps2: 0.0,
+            instability_band_s: (1.0, 1000.0),
+            gauss_markov: (1e-3, 2000.0),
+            random_walk_mps2_rthz: 0.0,
+        };
+        let none = SlowNoise {
+            instability_floor_mps2: 0.0,
+            ..c
+        };
+        let none = SlowNoise {
+            gauss_markov: (0.0, 0.0),
+            ..none
+        };
+        // The random walk's interval follows each axis's white noise: with a noisier z
+        // (as on the ADXL335) its walk updates half as often, and the axes still go in
+        // lockstep (their two shortest intervals agree).
+        let (w, wz) = ([1e-4; 3], [1e-4, 1e-4, 4e-4]);
+        let cases = [
+            ([a, a, a], 1e-3, w, true),
+            ([a, a, a], 1e-3, wz, true),
+            ([b, b, b], 1.0, w, true),
+            ([c, c, c], 1e-3, w, true),
+            ([a, b, a], 1e-3, w, false),
+            ([a, a, none], 1e-3, w, false),
+            ([none, none, none], 1e-3, w, false),
+        ];
+        let n = 3 * FILL_PIECE + 2 * RESYNC as usize + 77;
+        for (k, (noise, dt, white, lockstep)) in cases.iter().enumerate() {
+            let fresh: [SlowAxis; 3] =
+                std::array::from_fn(|i| SlowAxis::new(&noise[i], 7, 2, i, *dt, white[i]));
+            let together = fresh.iter().all(|x| {
+                x.is_active() && fresh[0].is_active() && x.instants() == fresh[0].instants()
+            });
+            assert_eq!(together, *lockstep, "case {k}");
+            if k == 1 {
+                let walk = |x: &SlowAxis| {
+                    let walk = x
+                        .terms
+                        .iter()
+                        .find(|t| matches!(t.kind, Kind::RandomWalk { .. }));
+                    walk.map(|t| t.m)
+                };
+                assert!(
+                    walk(&fresh[2]) > walk(&fresh[0]),
+                    "z's walk updates less often"
+                );
+            }
+            let want: Vec<Vec<f64>> = fresh
+                .iter()
+                .map(|ax| {
+                    let mut ax = ax.clone();
+                    let mut v = vec![0.0; n];
+                    ax.fill(&mut v);
+                    v
+                })
+                .collect();
+            for pieces in [vec![n], vec![1; 5000], vec![3, 4093, 1, 4097, 13000]] {
+                let mut axes = fresh.clone();
+                let mut got = [Vec::new(), Vec::new(), Vec::new()];
+                let mut left = n;
+                for len in pieces.iter().cycle() {
+                    if left == 0 {
+                        break;
+                    }
+                    let len = (*len).min(left);
+                    let mut bufs = [vec![0.0; len], vec![0.0; len], vec![0.0; len]];
+                    let [b0, b1, b2] = &mut bufs;
+                    SlowAxis::fill_three(&mut axes, [b0, b1, b2]);
+                    for (g, b) in got.iter_mut().zip(bufs) {
+                        g.extend(b);
+                    }
+                    left -= len;
+                }
+                for i in 0..3 {
+                    let same = want[i]
+                        .iter()
+                        .zip(&got[i])
+                        .all(|(x, y)| x.to_bits() == y.to_bits());
+                    assert!(same, "case {k}, axis {i}, pieces {:?}", &pieces[..3]);
+                }
+            }
+        }
+        // Axes at different positions are filled in turn, each from where it stands.
+        let mut axes: [SlowAxis; 3] =
+            std::array::from_fn(|i| SlowAxis::new(&a, 7, 2, i, 1e-3, 1e-4));
+        let mut lone = axes.clone();
+        let mut skip = vec![0.0; 5];
+        axes[1].fill(&mut skip);
+        lone[1].fill(&mut skip);
+        let mut bufs = [vec![0.0; 999], vec![0.0; 999], vec![0.0; 999]];
+        let [b0, b1, b2] = &mut bufs;
+        SlowAxis::fill_three(&mut axes, [b0, b1, b2]);
+        for (ax, b) in lone.iter_mut().zip(&bufs) {
+            let mut v = vec![0.0; 999];
+            ax.fill(&mut v);
+            assert_eq!(v, *b);
         }
     }
 

@@ -23,6 +23,10 @@
 //! ```
 //!
 //! with U, U₁, U₂ uniform from further outputs of the same lane (53 bits; U₁, U₂ ∈ (0, 1]).
+//! The wedge's comparison is settled, where it can be, by the chord and tangents of f
+//! between the wedge's corners (with a margin far above their rounding errors), and by
+//! `exp` only in the thin band between them: the same decisions, hence the same draws, at
+//! a fraction of the cost (`below_curve`).
 //! The AVX2 path (chosen at run time, as by `signal::wide`) takes the first line four lanes
 //! at a time and hands a lane that fails it to the same scalar code as the baseline path,
 //! so the two paths give the same bits.
@@ -35,6 +39,51 @@ use crate::stream::{key, splitmix64, Process};
 
 /// Largest x of the layers (the start of the tail).
 const R: f64 = 3.654152885361009;
+
+/// Relative margin of [`below_curve`]'s bounds: far above their rounding errors (a few
+/// units in the last place, ≈ 1e-15 relative) and those of `exp`, so that a bound decides
+/// only where `exp` would decide the same.
+const WEDGE_MARGIN: f64 = 1e-12;
+
+/// The wedge test of layer `i` ≥ 1: whether `y < f(t) = e^{−t²/2}` for `t = |x|` in
+/// `[X[i+1], X[i])`, as computed by `exp`. f is concave for t < 1 and convex beyond (f'' =
+/// (t² − 1)·f), so between the wedge's corners its chord lies below f on the concave side
+/// and above it on the convex side, and its tangents (f(a)·(1 − a·(t − a)) at a corner a)
+/// the other way round. Where y clears these bounds by [`WEDGE_MARGIN`] they decide; in the
+/// thin band left, and in the one layer that holds t = 1, `exp` does. The same decisions as
+/// `y < exp(−t²/2)` always, without `exp` for most wedge draws.
+#[inline]
+fn below_curve(i: usize, t: f64, y: f64) -> bool {
+    wedge_bounds(i, t, y).unwrap_or_else(|| y < (-0.5 * t * t).exp())
+}
+
+/// [`below_curve`]'s bounds: `Some(decision)` where they settle it, `None` where `exp`
+/// must.
+#[inline]
+fn wedge_bounds(i: usize, t: f64, y: f64) -> Option<bool> {
+    let (t0, t1, f0, f1) = (X[i + 1], X[i], F[i + 1], F[i]);
+    let margin = WEDGE_MARGIN * f0;
+    let chord = f0 + (f1 - f0) * ((t - t0) / (t1 - t0));
+    let (tan0, tan1) = (f0 * (1.0 - t0 * (t - t0)), f1 * (1.0 - t1 * (t - t1)));
+    if t1 <= 1.0 {
+        // Concave: chord ≤ f ≤ either tangent.
+        if y < chord - margin {
+            return Some(true);
+        }
+        if y > tan0.min(tan1) + margin {
+            return Some(false);
+        }
+    } else if t0 >= 1.0 {
+        // Convex: either tangent ≤ f ≤ chord.
+        if y > chord + margin {
+            return Some(false);
+        }
+        if y < tan0.max(tan1) - margin {
+            return Some(true);
+        }
+    }
+    None
+}
 
 /// Lanes per stream.
 pub const LANES: usize = 4;
@@ -301,7 +350,7 @@ impl NormalStream {
                     }
                 }
             }
-            if F[i + 1] + (F[i] - F[i + 1]) * self.uniform(l) < (-0.5 * x * x).exp() {
+            if below_curve(i, x.abs(), F[i + 1] + (F[i] - F[i + 1]) * self.uniform(l)) {
                 return x;
             }
             (i, u, x) = Self::layer(self.next_u64(l));
@@ -396,6 +445,39 @@ mod tests {
     use super::*;
     use crate::signal::wide;
     use rand::{Rng, SeedableRng};
+
+    #[test]
+    fn the_wedge_bounds_decide_as_exp_does() {
+        // In every layer's wedge: t spread over [X[i+1], X[i]), y over the wedge's height
+        // (as the generator draws it) and y within a few units in the last place of
+        // exp(−t²/2), where a bound would first go wrong. Each decision must be exp's.
+        let mut rng = crate::stream::stream(11, 0, 0, Process::WhiteNoise);
+        let mut unit = || (rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64);
+        let (mut decided, mut drawn) = (0u64, 0u64);
+        for i in 1..256 {
+            for _ in 0..2000 {
+                let t = X[i + 1] + (X[i] - X[i + 1]) * unit();
+                let e = (-0.5 * t * t).exp();
+                let y = F[i + 1] + (F[i] - F[i + 1]) * unit();
+                let k = (unit() * 17.0) as i64 - 8;
+                let near = f64::from_bits((e.to_bits() as i64 + k) as u64);
+                for (y, counted) in [(y, true), (near, false)] {
+                    let b = wedge_bounds(i, t, y);
+                    if let Some(d) = b {
+                        assert_eq!(d, y < e, "layer {i}, t {t}, y {y}");
+                    }
+                    assert_eq!(below_curve(i, t, y), y < e);
+                    if counted {
+                        drawn += 1;
+                        decided += b.is_some() as u64;
+                    }
+                }
+            }
+        }
+        // Most wedge draws need no exp (the band between chord and tangent is thin).
+        let share = decided as f64 / drawn as f64;
+        assert!(share > 0.9, "bounds decided {share:.3} of the wedge draws");
+    }
 
     #[test]
     fn tables_follow_the_recurrence() {

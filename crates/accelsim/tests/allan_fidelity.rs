@@ -7,10 +7,12 @@
 //! one-sided density at low frequency is ν_rec² = ν²·(h/2)·(1 + φ)/(1 − φ) (→ ν² for
 //! h → 0; the excess is aliasing, which the real part read without an anti-alias filter
 //! shows too). The fit must return ν_rec within 3 % (in at least 14 of 16 seeded records
-//! per rate: the claim that a record falls outside with a chance ≤ 5 %), and no floor or
-//! walk (there is none) in any.
+//! per rate: the claim that a record falls outside with a chance ≤ 5 %), with a stated 1σ
+//! that is honest (the 16 errors in stated standard errors, squared and summed, below the
+//! 99.9 % point of χ² with 16 degrees of freedom), and no floor or walk (there is none) in
+//! any.
 
-use accelsim::analysis::allan::{analyse, analyse_with, FitOptions, TermStatus};
+use accelsim::analysis::allan::{analyse, analyse_with, chi2_cdf, FitOptions, TermStatus};
 use accelsim::model::params::{derive, Convention};
 use accelsim::model::part::{Instance, Part};
 use accelsim::signal::sim::Chain;
@@ -53,7 +55,7 @@ fn default_adxl335_output_gives_its_white_noise_and_no_phantom_terms() {
     for (rate, duration) in [(1000.0, 900.0), (100.0, 3600.0)] {
         let want = recorded_density(nu, t_f, rate);
         let mut outside = Vec::new();
-        let mut sigmas = Vec::new();
+        let mut z2 = 0.0;
         for seed in 1..=SEEDS {
             let z = adxl335_z(rate, duration, seed);
             let a = analyse(&z, rate, None, 0.683).unwrap();
@@ -73,7 +75,7 @@ fn default_adxl335_output_gives_its_white_noise_and_no_phantom_terms() {
             if rel.abs() >= 0.03 {
                 outside.push((seed, rel));
             }
-            sigmas.push(f.white.std_error / want);
+            z2 += ((f.white.value - want) / f.white.std_error).powi(2);
             assert!(
                 !f.floor.resolved,
                 "{rate} Hz, seed {seed}: phantom floor {:?}",
@@ -94,16 +96,30 @@ fn default_adxl335_output_gives_its_white_noise_and_no_phantom_terms() {
             "{rate} Hz: {} of {SEEDS} records outside 3 %: {outside:?}",
             outside.len()
         );
-        // The 3 % claim is not luck: for the typical record (the median stated 1σ) it is at
-        // least 3 stated standard errors.
-        sigmas.sort_by(f64::total_cmp);
-        let median = 0.5 * (sigmas[sigmas.len() / 2 - 1] + sigmas[sigmas.len() / 2]);
+        // The stated 1σ is honest: with unbiased errors of the stated size, Σ z² over the
+        // seeds is χ²(16), below its 99.9 % point but for a chance of 0.001. A bias (the
+        // filter's deficit read as less white noise) or understated errors push it above.
+        let bound = chi2_quantile(0.999, SEEDS as f64);
+        eprintln!("{rate} Hz: Σ z² = {z2:.1} over {SEEDS} seeds (χ² 99.9 % point {bound:.2})");
         assert!(
-            3.0 * median < 0.03,
-            "{rate} Hz: median stated 1σ {:.2} %",
-            100.0 * median
+            z2 < bound,
+            "{rate} Hz: Σ z² = {z2:.1} ≥ {bound:.2}: the errors are biased or understated"
         );
     }
+}
+
+/// The `p` quantile of χ² with `df` degrees of freedom, by bisection of its CDF.
+fn chi2_quantile(p: f64, df: f64) -> f64 {
+    let (mut lo, mut hi) = (0.0, 10.0 * df + 100.0);
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if chi2_cdf(mid, df) < p {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
 }
 
 #[test]

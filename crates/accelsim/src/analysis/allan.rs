@@ -72,6 +72,15 @@
 //! understates the errors, so [`fit_noise_with`] takes them from a parametric bootstrap,
 //! first leaves out the short τ a low-pass shapes, and checks each term's slope.
 //!
+//! **A low-pass's tail.** A filter of time constant T_f leaves the ADEV below the white
+//! line by a variance ν²/(2τ)·3T_f/(2τ) for τ ≫ T_f (a first-order filter's output is a
+//! Gauss–Markov process, whose Allan variance [`crate::signal::noise::gm_avar`] is, at
+//! τ ≫ T_f, ν²/(2τ) − 3T_f·ν²/(4τ²)): a 1 % deficit still at τ = 150·T_f, where the
+//! record's short τ weigh most. Read as white noise, it biased ν low by several stated
+//! standard errors. Where [`fit_noise_with`] finds short τ shaped by a low-pass, it fits
+//! σ²(τ) + c₃/τ² instead, c₃ of either sign ([`NoiseFit::low_pass_term`]), on the τ where
+//! that form holds.
+//!
 //! **What it can separate.** Each term is seen only where it dominates. White noise is
 //! seen at short τ; the floor only if the ADEV flattens inside the τ range; random walk
 //! only if the ADEV turns up before τ_max = T/2. A term whose fitted coefficient (ν², F²
@@ -617,6 +626,15 @@ pub struct NoiseFit {
     /// record (it is sampled faster than its bandwidth). NaN if τ₀ is not among the points
     /// or ν = 0.
     pub tau0_white_ratio: f64,
+    /// The low-pass term c₃ of σ²(τ) = ν²/(2τ) + F² + K²τ/3 + c₃/τ², in (the samples'
+    /// unit)²·s², fitted where a low-pass shapes the short τ (0 otherwise; not part of
+    /// [`NoiseFit::adev`], which is the noise alone). Beyond a few time constants a
+    /// low-pass's ADEV lies below the white line by a variance ν²/(2τ)·(3T_f/(2τ)) for a
+    /// first-order filter of time constant T_f (the Gauss–Markov form of
+    /// [`crate::signal::noise::gm_avar`] at τ ≫ T_f), so c₃ ≈ −3T_f·ν²/4 < 0: fitted as
+    /// white noise instead, it would read ν low. Poorly determined itself (its τ are where
+    /// the deficit is small); it is there to keep the deficit out of ν.
+    pub low_pass_term: f64,
     /// Bootstrap replicates behind the standard errors (0: EDF-weighted covariance).
     pub replicates: usize,
 }
@@ -839,6 +857,8 @@ pub enum TermStatus {
 /// variances, weights.
 struct RawFit {
     c: [f64; 3],
+    /// The low-pass term's coefficient (0 when not fitted), (the samples' unit)²·s².
+    deficit: f64,
     model: Vec<f64>,
     weights: Vec<f64>,
 }
@@ -847,29 +867,47 @@ fn basis(tau: f64) -> [f64; 3] {
     [1.0 / (2.0 * tau), 1.0, tau / 3.0]
 }
 
+/// [`basis`] and the low-pass term's 1/τ² (see [`NoiseFit::low_pass_term`]).
+fn basis4(tau: f64) -> [f64; 4] {
+    let [a, b, c] = basis(tau);
+    [a, b, c, 1.0 / (tau * tau)]
+}
+
 /// EDF-weighted NNLS of σ̂² on (m, τ, σ̂²), iterated three times (module docs).
 fn raw_fit(pts: &[(usize, f64, f64)], samples: usize) -> RawFit {
-    let rows: Vec<[f64; 3]> = pts.iter().map(|p| basis(p.1)).collect();
+    raw_fit_with(pts, samples, false)
+}
+
+/// [`raw_fit`], with the low-pass term c₃/τ² (of either sign) fitted beside the noise
+/// terms when `deficit` is set.
+fn raw_fit_with(pts: &[(usize, f64, f64)], samples: usize, deficit: bool) -> RawFit {
+    let rows: Vec<[f64; 4]> = pts.iter().map(|p| basis4(p.1)).collect();
     let var: Vec<f64> = pts.iter().map(|p| p.2).collect();
     let mut model = var.clone();
     let mut noise = vec![NoiseType::WhiteFm; pts.len()];
     let mut c = [0.0; 3];
+    let mut d = 0.0;
     let mut weights = vec![0.0; pts.len()];
     for _ in 0..3 {
         for i in 0..pts.len() {
-            let d = edf(noise[i], samples, pts[i].0);
+            let e = edf(noise[i], samples, pts[i].0);
             let mv = if model[i] > 0.0 { model[i] } else { var[i] };
-            weights[i] = d / (2.0 * mv * mv);
+            weights[i] = e / (2.0 * mv * mv);
         }
-        c = nnls3(&rows, &var, &weights);
+        (c, d) = nnls3(&rows, &var, &weights, deficit);
         for i in 0..pts.len() {
             let r = rows[i];
             let terms = [c[0] * r[0], c[1] * r[1], c[2] * r[2]];
-            model[i] = terms.iter().sum();
+            model[i] = model_of(&[c[0], c[1], c[2], d], &r);
             noise[i] = dominant_of(terms);
         }
     }
-    RawFit { c, model, weights }
+    RawFit {
+        c,
+        deficit: d,
+        model,
+        weights,
+    }
 }
 
 fn dominant_of(terms: [f64; 3]) -> NoiseType {
@@ -906,6 +944,30 @@ fn low_pass_start(pts: &[(usize, f64, f64)], samples: usize) -> usize {
     i0
 }
 
+/// First point of the fit range once a low-pass is known to shape the record
+/// ([`low_pass_start`] excluded some τ): from the shortest, each point is dropped while the
+/// fit of the longer τ *with* the low-pass term c₃/τ² ([`NoiseFit::low_pass_term`]) misses
+/// its σ̂² by more than [`LOW_PASS_Z`] standard errors, either way, or predicts no positive
+/// variance there. The kept points are those where the record cannot tell the low-pass's
+/// deficit from its leading 1/τ² form (at a few time constants the exact deficit is
+/// smaller). At least five points stay (four coefficients).
+fn low_pass_start_modelled(pts: &[(usize, f64, f64)], samples: usize) -> usize {
+    let n = pts.len();
+    let mut i0 = 0;
+    while n - i0 > 5 {
+        let g = raw_fit_with(&pts[i0 + 1..], samples, true);
+        let r = basis4(pts[i0].1);
+        let terms = [g.c[0] * r[0], g.c[1] * r[1], g.c[2] * r[2]];
+        let pred = model_of(&[g.c[0], g.c[1], g.c[2], g.deficit], &r);
+        let d = edf(dominant_of(terms), samples, pts[i0].0);
+        if pred > 0.0 && (pts[i0].2 - pred).abs() <= LOW_PASS_Z * pred * (2.0 / d).sqrt() {
+            break;
+        }
+        i0 += 1;
+    }
+    i0
+}
+
 /// Weighted NNLS fit of σ² = c₀/(2τ) + c₁ + c₂τ/3 to estimates (m, τ, σ̂, n) of a record
 /// of `samples` samples, with EDF weights (module docs), on every point given and with
 /// the EDF-weighted covariance as standard errors. `None` if no estimate is positive.
@@ -932,11 +994,14 @@ fn positive(est: &[(usize, f64, f64, usize)]) -> Vec<(usize, f64, f64)> {
 /// The noise fit of a record `y` sampled at `rate_hz` from its ADEV estimates `est`
 /// (m, τ, σ̂, n):
 ///
-/// 1. **Range.** Short-τ points shaped by a low-pass are excluded
-///    (see [`NoiseFit::excluded_short`]): an output filter of time constant T_f leaves
-///    the ADEV below the white line by a variance fraction ≈ 3T_f/(2τ), which biases ν low
-///    and invents a floor if fitted as white noise.
-/// 2. **Fit.** EDF-weighted NNLS on the remaining points.
+/// 1. **Range.** Short-τ points shaped by a low-pass are found (see
+///    [`NoiseFit::excluded_short`]): an output filter of time constant T_f leaves the ADEV
+///    below the white line by a variance fraction ≈ 3T_f/(2τ), which biases ν low and
+///    invents a floor if fitted as white noise. Where there are some, the fit takes the
+///    low-pass's 1/τ² term beside the noise, and the range starts where that form holds
+///    (`low_pass_start_modelled`).
+/// 2. **Fit.** EDF-weighted NNLS on the remaining points (the low-pass term of either
+///    sign).
 /// 3. **Errors.** A parametric bootstrap: `replicates` records of the fitted model
 ///    (white ν, the floor F made as in [`crate::signal::noise::InstabilityDesign`], the
 ///    walk K) with the record's length, analysed on the same τ, give the spread of each
@@ -970,15 +1035,23 @@ fn fit_noise_samples(
         return None;
     }
     let i0 = low_pass_start(&all, samples);
+    let (i0, deficit) = if i0 > 0 {
+        (low_pass_start_modelled(&all, samples), true)
+    } else {
+        (0, false)
+    };
     let pts = &all[i0..];
-    let f = raw_fit(pts, samples);
+    // Where a low-pass shaped the shortest τ, its deficit reaches into the kept ones too
+    // (≈ 3T_f/(2τ) of the white variance: 1 % still at τ = 150·T_f); it is fitted there as
+    // a term of its own rather than read as less white noise.
+    let f = raw_fit_with(pts, samples, deficit);
     // σ̂(τ₀) against the white line ν/√(2τ₀).
     let bandwidth = match all.first() {
         Some(&(1, tau0, v)) if f.c[0] > 0.0 => (v / (f.c[0] / (2.0 * tau0))).sqrt(),
         _ => f64::NAN,
     };
     let boot = if options.replicates > 0 {
-        bootstrap(pts, samples, rate_hz, &f.c, options)
+        bootstrap(pts, samples, rate_hz, &f.c, deficit, options)
     } else {
         None
     };
@@ -1000,6 +1073,7 @@ fn bootstrap(
     samples: usize,
     rate_hz: f64,
     c: &[f64; 3],
+    deficit: bool,
     options: &FitOptions,
 ) -> Option<Boot> {
     use crate::model::params::SlowNoise;
@@ -1061,7 +1135,7 @@ fn bootstrap(
             if rp.is_empty() {
                 return [0.0; 3];
             }
-            raw_fit(&rp, samples).c
+            raw_fit_with(&rp, samples, deficit).c
         })
         .collect();
     let sd = |f: &dyn Fn(&[f64; 3]) -> f64| {
@@ -1124,16 +1198,23 @@ fn assemble(
     bandwidth: f64,
 ) -> NoiseFit {
     let c = f.c;
-    let rows: Vec<[f64; 3]> = pts.iter().map(|p| basis(p.1)).collect();
+    let rows: Vec<[f64; 4]> = pts.iter().map(|p| basis4(p.1)).collect();
     let var: Vec<f64> = pts.iter().map(|p| p.2).collect();
     let chi2 = (0..pts.len())
         .map(|i| f.weights[i] * (var[i] - f.model[i]).powi(2))
         .sum();
     // Fallback standard errors: covariance of the coefficients on the fitted support; for
     // a coefficient at 0, of the full 3-term fit (its bound).
+    // With the low-pass term fitted, its column is part of both.
+    let with_deficit = |mut cols: Vec<usize>| {
+        if f.deficit != 0.0 {
+            cols.push(3);
+        }
+        cols
+    };
     let support: Vec<usize> = (0..3).filter(|&j| c[j] > 0.0).collect();
-    let cov_support = covariance(&rows, &f.weights, &support);
-    let cov_full = covariance(&rows, &f.weights, &[0, 1, 2]);
+    let cov_support = covariance(&rows, &f.weights, &with_deficit(support.clone()));
+    let cov_full = covariance(&rows, &f.weights, &with_deficit(vec![0, 1, 2]));
     let noise: Vec<NoiseType> = rows
         .iter()
         .map(|r| dominant_of([c[0] * r[0], c[1] * r[1], c[2] * r[2]]))
@@ -1225,15 +1306,16 @@ fn assemble(
         tau_range_s: (pts[0].1, pts[pts.len() - 1].1),
         excluded_short: excluded,
         tau0_white_ratio: bandwidth,
+        low_pass_term: f.deficit,
         replicates: boot.map_or(0, |b| b.replicates),
     }
 }
 
 /// Column scales for conditioning: the weighted norm of each basis column.
-fn col_scales(rows: &[[f64; 3]], w: &[f64]) -> [f64; 3] {
-    let mut s = [0.0; 3];
+fn col_scales<const N: usize>(rows: &[[f64; N]], w: &[f64]) -> [f64; N] {
+    let mut s = [0.0; N];
     for (r, &wi) in rows.iter().zip(w) {
-        for j in 0..3 {
+        for j in 0..N {
             s[j] += wi * r[j] * r[j];
         }
     }
@@ -1241,7 +1323,12 @@ fn col_scales(rows: &[[f64; 3]], w: &[f64]) -> [f64; 3] {
 }
 
 /// Weighted LS on the columns `cols`; coefficients in original units, or None if singular.
-fn wls(rows: &[[f64; 3]], y: &[f64], w: &[f64], cols: &[usize]) -> Option<Vec<f64>> {
+fn wls<const N: usize>(
+    rows: &[[f64; N]],
+    y: &[f64],
+    w: &[f64],
+    cols: &[usize],
+) -> Option<Vec<f64>> {
     if cols.len() > rows.len() {
         return None;
     }
@@ -1261,7 +1348,11 @@ fn wls(rows: &[[f64; 3]], y: &[f64], w: &[f64], cols: &[usize]) -> Option<Vec<f6
 }
 
 /// (AᵀWA)⁻¹ on the columns `cols`, in original units.
-fn covariance(rows: &[[f64; 3]], w: &[f64], cols: &[usize]) -> Option<DMatrix<f64>> {
+fn covariance<const N: usize>(
+    rows: &[[f64; N]],
+    w: &[f64],
+    cols: &[usize],
+) -> Option<DMatrix<f64>> {
     if cols.is_empty() || cols.len() > rows.len() {
         return None;
     }
@@ -1286,18 +1377,24 @@ fn covariance(rows: &[[f64; 3]], w: &[f64], cols: &[usize]) -> Option<DMatrix<f6
 }
 
 /// Exact non-negative least squares in three unknowns: the best of the weighted LS
-/// solutions on every support whose coefficients are all ≥ 0.
-fn nnls3(rows: &[[f64; 3]], y: &[f64], w: &[f64]) -> [f64; 3] {
-    let mut best = ([0.0; 3], f64::INFINITY);
+/// solutions on every support whose coefficients are all ≥ 0. With `deficit`, every
+/// support also takes the fourth column of [`basis4`], whose coefficient (the low-pass
+/// term) may take either sign. Returns the three and the fourth (0 without `deficit`).
+fn nnls3(rows: &[[f64; 4]], y: &[f64], w: &[f64], deficit: bool) -> ([f64; 3], f64) {
+    let mut best = (([0.0; 3], 0.0), f64::INFINITY);
     for mask in 1u8..8 {
-        let cols: Vec<usize> = (0..3).filter(|j| mask & (1 << j) != 0).collect();
+        let mut cols: Vec<usize> = (0..3).filter(|j| mask & (1 << j) != 0).collect();
+        if deficit {
+            cols.push(3);
+        }
         let Some(x) = wls(rows, y, w, &cols) else {
             continue;
         };
-        if x.iter().any(|&v| v < 0.0) {
+        // The noise terms are variances (≥ 0); the low-pass term takes either sign.
+        if x.iter().zip(&cols).any(|(&v, &j)| j < 3 && v < 0.0) {
             continue;
         }
-        let mut c = [0.0; 3];
+        let mut c = [0.0; 4];
         for (j, &col) in cols.iter().enumerate() {
             c[col] = x[j];
         }
@@ -1305,13 +1402,18 @@ fn nnls3(rows: &[[f64; 3]], y: &[f64], w: &[f64]) -> [f64; 3] {
             .iter()
             .zip(y)
             .zip(w)
-            .map(|((r, yi), wi)| wi * (yi - (c[0] * r[0] + c[1] * r[1] + c[2] * r[2])).powi(2))
+            .map(|((r, yi), wi)| wi * (yi - model_of(&c, r)).powi(2))
             .sum();
         if ss < best.1 {
-            best = (c, ss);
+            best = (([c[0], c[1], c[2]], c[3]), ss);
         }
     }
     best.0
+}
+
+/// Σ c_j·r_j over the four columns of [`basis4`].
+fn model_of(c: &[f64; 4], r: &[f64; 4]) -> f64 {
+    c[0] * r[0] + c[1] * r[1] + c[2] * r[2] + c[3] * r[3]
 }
 
 // ---------------------------------------------------------------------------------------

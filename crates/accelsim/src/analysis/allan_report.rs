@@ -54,11 +54,20 @@ impl AllanColumn {
 }
 
 fn range_note(f: &NoiseFit) -> String {
+    // The fitted c₃ itself is poorly determined (its τ are where the deficit is small), so
+    // only its presence is reported: it is there to keep the deficit out of ν.
+    let tail = if f.low_pass_term != 0.0 {
+        "; the low-pass's tail c₃/τ² fitted beside the noise over the rest, so that its deficit is not read as less white noise"
+    } else {
+        ""
+    };
     if f.excluded_short > 0 {
         format!(
-            "the {} shortest τ left out — a low-pass shapes them (each σ̂² over 2 standard errors below the fit of the longer τ)",
+            "the {} shortest τ left out — a low-pass shapes them (each σ̂² over 2 standard errors off the fit of the longer τ){tail}",
             f.excluded_short
         )
+    } else if f.low_pass_term != 0.0 {
+        format!("every τ with σ̂ > 0{tail}")
     } else {
         "every τ with σ̂ > 0 (no low-pass shaping detected)".to_string()
     }
@@ -225,7 +234,12 @@ fn column_text(out: &mut String, col: &AllanColumn) -> std::fmt::Result {
     let (tau_lo, tau_hi) = f.tau_range_s;
     writeln!(
         out,
-        "  fit σ²(τ) = ν²/(2τ) + F² + K²·τ/3 over τ = {} … {} s ({} points, EDF-weighted non-negative least squares; 1σ from {}):",
+        "  fit σ²(τ) = ν²/(2τ) + F² + K²·τ/3{} over τ = {} … {} s ({} points, EDF-weighted non-negative least squares; 1σ from {}):",
+        if f.low_pass_term != 0.0 {
+            " + c₃/τ²"
+        } else {
+            ""
+        },
         sig(tau_lo, 4),
         sig(tau_hi, 4),
         f.points,

@@ -217,7 +217,10 @@ class AllanResult:
     text: str = field(repr=False)
 
     def fit_adev(self, tau: np.ndarray, column: int = 0) -> np.ndarray:
-        """The fitted model σ(τ) = √(ν²/(2τ) + F² + K²τ/3) of ``column`` at ``tau`` s."""
+        """The fitted noise model σ(τ) = √(ν²/(2τ) + F² + K²τ/3) of ``column`` at ``tau`` s.
+
+        The noise alone: where a low-pass shapes the record, the fit's tail term
+        ``fit[column]["low_pass_term"]`` (c₃ of c₃/τ²) is not included."""
         f = self.fit[column]
         tau = np.asarray(tau, dtype=float)
         if f is None:

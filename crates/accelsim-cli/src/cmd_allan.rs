@@ -17,7 +17,8 @@ use crate::args::quantity;
 /// ax,ay,az,gx,gy,gz. Prints the overlapping ADEV at each τ (octaves τ = m/f_s,
 /// m = 1, 2, 4, … up to T/2 by default) with χ² confidence intervals, and fits
 /// σ²(τ) = ν²/(2τ) + F² + K²τ/3: white noise ν (one-sided density, as datasheets give
-/// it), bias-instability floor F = 0.6643·B, acceleration random walk K.
+/// it), bias-instability floor F = 0.6643·B, acceleration random walk K (with a low-pass's
+/// tail c₃/τ² beside them where the short τ show one).
 ///
 /// Example: accelsim allan mpu6050-static-100hz.csv --column az --counts-per-g 16384
 /// --plot adev.png

@@ -8,11 +8,11 @@
 //! h → 0; the excess is aliasing, which the real part read without an anti-alias filter
 //! shows too). The fit must return ν_rec within 3 % (in at least 14 of 16 seeded records
 //! per rate: the claim that a record falls outside with a chance ≤ 5 %), with a stated 1σ
-//! that is honest (the 16 errors in stated standard errors, squared and summed, below the
-//! 99.9 % point of χ² with 16 degrees of freedom), and no floor or walk (there is none) in
-//! any.
+//! of the right size (the 16 errors in stated standard errors, squared and summed, between
+//! the 0.1 % and 99.9 % points of χ² with 16 degrees of freedom), and no floor or walk
+//! (there is none) in any.
 
-use accelsim::analysis::allan::{analyse, analyse_with, chi2_cdf, FitOptions, TermStatus};
+use accelsim::analysis::allan::{analyse, analyse_with, chi2_quantile, FitOptions, TermStatus};
 use accelsim::model::params::{derive, Convention};
 use accelsim::model::part::{Instance, Part};
 use accelsim::signal::sim::Chain;
@@ -96,30 +96,23 @@ fn default_adxl335_output_gives_its_white_noise_and_no_phantom_terms() {
             "{rate} Hz: {} of {SEEDS} records outside 3 %: {outside:?}",
             outside.len()
         );
-        // The stated 1σ is honest: with unbiased errors of the stated size, Σ z² over the
-        // seeds is χ²(16), below its 99.9 % point but for a chance of 0.001. A bias (the
-        // filter's deficit read as less white noise) or understated errors push it above.
-        let bound = chi2_quantile(0.999, SEEDS as f64);
-        eprintln!("{rate} Hz: Σ z² = {z2:.1} over {SEEDS} seeds (χ² 99.9 % point {bound:.2})");
+        // The stated 1σ is of the right size: were the errors independent, unbiased and of
+        // exactly the stated 1σ, Σ z² over the seeds would be χ²(16), outside its 0.1 % …
+        // 99.9 % points with a chance of 0.002. The stated 1σ are themselves estimates (a
+        // bootstrap of 40 replicates, one seed for all records), which widens that chance
+        // (to ≈ 1 % in a reviewer's simulation). A bias (the filter's deficit read as less
+        // white noise: Σ z² ≈ 98 at 1 kHz before the tail was fitted) or understated errors
+        // push Σ z² above; overstated errors, below.
+        let (low, high) = (
+            chi2_quantile(0.001, SEEDS as f64),
+            chi2_quantile(0.999, SEEDS as f64),
+        );
+        eprintln!("{rate} Hz: Σ z² = {z2:.1} over {SEEDS} seeds (χ² 0.1 … 99.9 % points {low:.2} … {high:.2})");
         assert!(
-            z2 < bound,
-            "{rate} Hz: Σ z² = {z2:.1} ≥ {bound:.2}: the errors are biased or understated"
+            z2 > low && z2 < high,
+            "{rate} Hz: Σ z² = {z2:.1} outside {low:.2} … {high:.2}: the stated 1σ is biased, understated or overstated"
         );
     }
-}
-
-/// The `p` quantile of χ² with `df` degrees of freedom, by bisection of its CDF.
-fn chi2_quantile(p: f64, df: f64) -> f64 {
-    let (mut lo, mut hi) = (0.0, 10.0 * df + 100.0);
-    for _ in 0..200 {
-        let mid = 0.5 * (lo + hi);
-        if chi2_cdf(mid, df) < p {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    0.5 * (lo + hi)
 }
 
 #[test]

@@ -279,13 +279,33 @@ where
         )))
         .map_err(err)?
         .label(if single {
-            "fit: sum".to_string()
+            "fit: the noise, ν + F + K".to_string()
         } else {
             format!("{} fit", r.name)
         })
         .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], sum_style));
     if !single {
         return Ok(());
+    }
+    // Where a low-pass shapes the record, the noise model sits above the data at the
+    // shortest fitted τ; the fit itself, with the low-pass's tail c₃/τ², over its τ range.
+    if f.low_pass_term != 0.0 {
+        let (lo, hi) = f.tau_range_s;
+        let tail_style = ShapeStyle::from(&plot::GREY).stroke_width(1);
+        let n = 60;
+        let with_tail: Vec<(f64, f64)> = (0..=n)
+            .map(|k| lo * (hi / lo).powf(k as f64 / n as f64))
+            .filter_map(|t| {
+                let v = f.parts(t).iter().sum::<f64>() + f.low_pass_term / (t * t);
+                (v > 0.0).then(|| (t, v.sqrt() * UG))
+            })
+            .filter(|&(t, v)| t >= x0 && t <= x1 && v >= y0 && v <= y1)
+            .collect();
+        chart
+            .draw_series(std::iter::once(PathElement::new(with_tail, tail_style)))
+            .map_err(err)?
+            .label("fit with the low-pass's tail c₃/τ², over the τ fitted")
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], tail_style));
     }
     let parts: [Part<'_>; 3] = [
         ("white", plot::GREEN, Box::new(|t| f.parts(t)[0].sqrt())),

@@ -67,7 +67,8 @@
 //! The model is linear in (ν², F², K²), so it is fitted by weighted **non-negative** least
 //! squares of σ̂²: weights w = d/(2·σ²_model²) (Var σ̂² = 2σ⁴/d), iterated three times
 //! (first with σ̂² for σ²_model, the EDF noise types re-chosen each time). The 3-parameter
-//! NNLS is solved exactly, by trying every support and keeping the best feasible one.
+//! NNLS (4 with a low-pass's tail, below, whose coefficient is not sign-constrained) is
+//! solved exactly, by trying every support and keeping the best feasible one.
 //! Neighbouring τ share data, so the points are not independent: the weights' covariance
 //! understates the errors, so [`fit_noise_with`] takes them from a parametric bootstrap,
 //! first leaves out the short τ a low-pass shapes, and checks each term's slope.
@@ -75,7 +76,9 @@
 //! **A low-pass's tail.** A filter of time constant T_f leaves the ADEV below the white
 //! line by a variance ν²/(2τ)·3T_f/(2τ) for τ ≫ T_f (a first-order filter's output is a
 //! Gauss–Markov process, whose Allan variance [`crate::signal::noise::gm_avar`] is, at
-//! τ ≫ T_f, ν²/(2τ) − 3T_f·ν²/(4τ²)): a 1 % deficit still at τ = 150·T_f, where the
+//! τ ≫ T_f, ν²/(2τ) − 3T_f·ν²/(4τ²); the coefficient holds for a record sampled at
+//! Δt ≪ T_f, and is smaller when Δt is not, but the 1/τ² form stays): a 1 % deficit still
+//! at τ = 150·T_f, where the
 //! record's short τ weigh most. Read as white noise, it biased ν low by several stated
 //! standard errors. Where [`fit_noise_with`] finds short τ shaped by a low-pass, it fits
 //! σ²(τ) + c₃/τ² instead, c₃ of either sign ([`NoiseFit::low_pass_term`]), on the τ where
@@ -87,9 +90,10 @@
 //! or K²) is not at least twice its standard error is reported as **unresolved**, with an
 //! upper bound √(coefficient + 2 standard errors), ≈ 97.7 % one-sided under a normal
 //! approximation; for a coefficient the fit put at 0 the standard error is that of the
-//! unconstrained three-term fit. A record
+//! unconstrained fit of every term. A record
 //! shorter than a few times the τ where K²τ/3 would reach F² cannot show K: record longer.
-//! Not modelled (bias the fit if present): quantisation noise (σ ∝ 1/τ, white PM),
+//! Not modelled (bias the fit if present): quantisation noise (σ ∝ 1/τ, white PM; where the
+//! low-pass's tail is fitted, a positive c₃ takes some of it),
 //! sinusoids (vibration, mains), exponentially correlated (Gauss–Markov) noise, the
 //! output filter's correlation at τ near 1/bandwidth, and drift (σ ∝ τ).
 
@@ -603,7 +607,8 @@ pub struct Component {
     pub status: TermStatus,
 }
 
-/// The fit σ²(τ) = ν²/(2τ) + F² + K²τ/3 (see the module docs).
+/// The fit σ²(τ) = ν²/(2τ) + F² + K²τ/3, with a low-pass's tail c₃/τ² beside it where one
+/// shapes the record (see the module docs).
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct NoiseFit {
     /// White noise, one-sided density ν.
@@ -618,8 +623,9 @@ pub struct NoiseFit {
     pub points: usize,
     /// The τ range fitted, s (shortest, longest).
     pub tau_range_s: (f64, f64),
-    /// Short-τ points left out because a low-pass shapes them (the ADEV lies below the
-    /// τ^−½ line of the longer τ): 0 for a record sampled no faster than its bandwidth.
+    /// Short-τ points left out because a low-pass shapes them beyond its tail's c₃/τ² form
+    /// (see [`NoiseFit::low_pass_term`]): 0 for a record sampled no faster than its
+    /// bandwidth, and possibly 0 also where the tail is fitted over every τ.
     pub excluded_short: usize,
     /// σ̂(τ₀) over the fitted white line ν/√(2τ₀) at the shortest τ = 1/f_s: ≈ 1 for
     /// white noise sampled without a filter, well below 1 when a low-pass shapes the
@@ -631,7 +637,8 @@ pub struct NoiseFit {
     /// [`NoiseFit::adev`], which is the noise alone). Beyond a few time constants a
     /// low-pass's ADEV lies below the white line by a variance ν²/(2τ)·(3T_f/(2τ)) for a
     /// first-order filter of time constant T_f (the Gauss–Markov form of
-    /// [`crate::signal::noise::gm_avar`] at τ ≫ T_f), so c₃ ≈ −3T_f·ν²/4 < 0: fitted as
+    /// [`crate::signal::noise::gm_avar`] at τ ≫ T_f), so c₃ ≈ −3T_f·ν²/4 < 0 for a record
+    /// sampled at Δt ≪ T_f (smaller in magnitude when it is not): fitted as
     /// white noise instead, it would read ν low. Poorly determined itself (its τ are where
     /// the deficit is small); it is there to keep the deficit out of ν.
     pub low_pass_term: f64,
@@ -1035,10 +1042,12 @@ fn fit_noise_samples(
         return None;
     }
     let i0 = low_pass_start(&all, samples);
-    let (i0, deficit) = if i0 > 0 {
+    // The modelled range needs more points than its four coefficients; with fewer, the
+    // exclusion alone decides, as before the tail was modelled.
+    let (i0, deficit) = if i0 > 0 && all.len() > 5 {
         (low_pass_start_modelled(&all, samples), true)
     } else {
-        (0, false)
+        (i0, false)
     };
     let pts = &all[i0..];
     // Where a low-pass shaped the shortest τ, its deficit reaches into the kept ones too
@@ -1600,6 +1609,42 @@ pub fn chi2_quantile(p: f64, df: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_low_pass_tail_is_fitted_beside_the_noise() {
+        // Exact variances of white noise through a first-order low-pass at τ ≫ T_f plus a
+        // floor, ν²/(2τ) + F² − 3T_f·ν²/(4τ²), at octave τ from 40·T_f: the fit with the
+        // tail term returns ν², F² and c₃ (noise-free data: to rounding); without it, the
+        // deficit is read as less white noise.
+        let (nu2, f2, t_f) = (4e-6, 1e-10, 3.2e-3);
+        let c3 = -0.75 * t_f * nu2;
+        let samples = 1 << 24;
+        let pts: Vec<(usize, f64, f64)> = (7..20)
+            .map(|k| {
+                let m = 1usize << k;
+                let tau = m as f64 * 1e-3;
+                (m, tau, nu2 / (2.0 * tau) + f2 + c3 / (tau * tau))
+            })
+            .collect();
+        let with = raw_fit_with(&pts, samples, true);
+        assert!((with.c[0] / nu2 - 1.0).abs() < 1e-9, "ν²: {:?}", with.c);
+        assert!((with.c[1] / f2 - 1.0).abs() < 1e-6, "F²: {:?}", with.c);
+        assert!(with.c[2].abs() < 1e-15, "K²: {:?}", with.c);
+        assert!(
+            (with.deficit / c3 - 1.0).abs() < 1e-6,
+            "c₃: {}",
+            with.deficit
+        );
+        let without = raw_fit(&pts, samples);
+        assert!(
+            without.c[0] < 0.99 * nu2,
+            "ν² read low without the tail: {:?}",
+            without.c
+        );
+        assert_eq!(without.deficit, 0.0);
+        // The modelled range keeps every point of an exact tail (each within 2 s.e.).
+        assert_eq!(low_pass_start_modelled(&pts, samples), 0);
+    }
 
     #[test]
     fn gamma_matches_factorials() {

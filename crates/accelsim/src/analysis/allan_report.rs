@@ -1,6 +1,7 @@
 //! An Allan-deviation run of a recording as one value: per column the overlapping ADEV
 //! σ̂(τ) with χ² confidence intervals and the fit σ²(τ) = ν²/(2τ) + F² + K²·τ/3 (NIST
-//! SP 1065; IEEE Std 952), as [`crate::analysis::allan::analyse`] computes it.
+//! SP 1065; IEEE Std 952; with a low-pass's tail c₃/τ² where one shapes the record), as
+//! [`crate::analysis::allan::analyse`] computes it.
 //!
 //! [`AllanReport`] is `serde`-serialisable (JSON: `serde_json`); [`AllanReport::to_text`]
 //! is the report `accelsim allan` prints, [`AllanReport::table`] the τ table (CSV in SI

@@ -1,7 +1,8 @@
 //! Analysis of simulated or recorded samples — the last stage of the data flow.
 //!
 //! Allan variance σ²(τ) = ⟨(ȳ_{k+1} − ȳ_k)²⟩/2 of τ-averages ȳ, fitted as
-//! σ²(τ) = ν²/(2τ) + F² + K²τ/3 (IEEE Std 952-1997 annex C; NIST SP 1065) in [`allan`];
+//! σ²(τ) = ν²/(2τ) + F² + K²τ/3 (IEEE Std 952-1997 annex C; NIST SP 1065; a low-pass's
+//! tail c₃/τ² beside it where one shapes the record) in [`allan`];
 //! calibration a_true = T·K·(a_meas − b) fitted from still poses under gravity so that
 //! |a_true| = g (Tedaldi, Pretto & Menegatti, ICRA 2014) in [`calibrate`]; the part-to-part
 //! Monte Carlo in [`montecarlo`]; strapdown navigation v̇ = C·f_b − (2ω_ie + ω_en)×v + g_n

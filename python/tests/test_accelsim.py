@@ -8,6 +8,7 @@ import json
 import os
 import pathlib
 import subprocess
+import sys
 import threading
 import time
 
@@ -223,9 +224,32 @@ def drop_elapsed(d):
     return {k: v for k, v in d.items() if k != "elapsed_s"}
 
 
+def n_rows(table):
+    """Members in a montecarlo/compare table: a pandas.DataFrame or, without pandas, a
+    MembersDict of columns (whose len() is its column count)."""
+    return len(table["index"])
+
+
+def same_table(a, b):
+    """The same columns with the same values (NaN equal to NaN), whichever form the tables
+    take (pandas.DataFrame.equals, or MembersDict without pandas)."""
+    if list(a.keys()) != list(b.keys()):
+        return False
+    for k in a.keys():
+        x, y = np.asarray(a[k]), np.asarray(b[k])
+        if x.shape != y.shape:
+            return False
+        if x.dtype.kind == "f" and y.dtype.kind == "f":
+            if not np.array_equal(x, y, equal_nan=True):
+                return False
+        elif not np.array_equal(x, y):
+            return False
+    return True
+
+
 def test_montecarlo_matches_cli(tmp_path):
     df = accelsim.montecarlo("ADXL335", n=12, duration=2, seed=4)
-    assert len(df) == 12 and list(df["index"]) == list(range(12))
+    assert n_rows(df) == 12 and list(df["index"]) == list(range(12))
     r = run("montecarlo", "ADXL335", "-n", "12", "--duration", "2s", "--seed", "4", "--json",
             "-o", tmp_path / "m.csv")
     assert drop_elapsed(json.loads(r.stdout)) == drop_elapsed(df.attrs["statistics"])
@@ -236,12 +260,35 @@ def test_montecarlo_matches_cli(tmp_path):
     assert mine == cli_shard
 
 
+def test_without_pandas_montecarlo_returns_a_dict_of_columns(tmp_path):
+    # A Python where `import pandas` fails (a module of that name that raises): the
+    # documented fallback, a MembersDict of NumPy columns with the same attrs and values.
+    (tmp_path / "pandas.py").write_text('raise ImportError("no pandas here")\n')
+    code = (
+        "import json, numpy as np, accelsim\n"
+        "t = accelsim.montecarlo('ADXL335', n=6, duration=1, seed=8)\n"
+        "print(json.dumps({'type': type(t).__name__, 'rows': len(t['index']),"
+        " 'columns': list(t.keys()), 'stats': t.attrs['statistics'],"
+        " 'second': np.asarray(t[list(t.keys())[1]]).tolist()}))\n"
+    )
+    env = dict(os.environ, PYTHONPATH=str(tmp_path))
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                         check=True)
+    got = json.loads(out.stdout)
+    want = accelsim.montecarlo("ADXL335", n=6, duration=1, seed=8)
+    assert got["type"] == "MembersDict" and got["rows"] == 6
+    assert got["columns"] == list(want.keys())
+    assert drop_elapsed(got["stats"]) == drop_elapsed(want.attrs["statistics"])
+    first = list(want.keys())[1]
+    assert np.array_equal(np.asarray(got["second"]), np.asarray(want[first]), equal_nan=True)
+
+
 @pytest.mark.parametrize("n", [1, 3, 7])
 def test_shards_merge_to_the_whole_run(n):
     whole = accelsim.montecarlo("LSM6DSO", n=10, duration=1, seed=2)
     shards = [accelsim.montecarlo_shard("LSM6DSO", (i, n), n=10, duration=1, seed=2) for i in range(n, 0, -1)]
     merged = accelsim.merge(shards)
-    assert merged.equals(whole)
+    assert same_table(merged, whole)
     assert drop_elapsed(merged.attrs["statistics"]) == drop_elapsed(whole.attrs["statistics"])
 
 
@@ -270,6 +317,6 @@ def test_dask_local_cluster_gives_the_same_members():
                                   dashboard_address=None) as cluster, distributed.Client(cluster) as client:
         fanned = accelsim.montecarlo("ADXL335", n=16, duration=2, seed=3, client=client, shards=5)
         ranked = accelsim.compare(["ADXL355", "BMI088"], tilt=0.5, n=8, duration=1, client=client, shards=3)
-    assert fanned.equals(accelsim.montecarlo("ADXL335", n=16, duration=2, seed=3))
+    assert same_table(fanned, accelsim.montecarlo("ADXL335", n=16, duration=2, seed=3))
     local = accelsim.compare(["ADXL355", "BMI088"], tilt=0.5, n=8, duration=1)
     assert ranked.attrs["statistics"] == local.attrs["statistics"]

@@ -99,8 +99,8 @@ fn default_adxl335_output_gives_its_white_noise_and_no_phantom_terms() {
         // The stated 1σ is of the right size: were the errors independent, unbiased and of
         // exactly the stated 1σ, Σ z² over the seeds would be χ²(16), outside its 0.1 % …
         // 99.9 % points with a chance of 0.002. The stated 1σ are themselves estimates (a
-        // bootstrap of 40 replicates, one seed for all records), which widens that chance
-        // (to ≈ 1 % in a reviewer's simulation). A bias (the filter's deficit read as less
+        // bootstrap of 40 replicates, one seed for all records), which makes a false failure
+        // somewhat more likely than that. A bias (the filter's deficit read as less
         // white noise: Σ z² ≈ 98 at 1 kHz before the tail was fitted) or understated errors
         // push Σ z² above; overstated errors, below.
         let (low, high) = (

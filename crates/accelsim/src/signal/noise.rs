@@ -897,13 +897,11 @@ mod tests {
         }
     }
 
-    #[test]
-    fn batched_fill_is_the_one_instant_at_a_time_fill_bit_for_bit() {
-        // Rates where the fastest term updates every 4 samples (1 kHz), every sample with
-        // averaged terms (1 Hz), and only every 2¹⁶ samples, beyond RESYNC (a lone slow
-        // Gauss–Markov term at 1 kHz), and a random walk updated every few samples, alone
-        // or beside another term; pieces of 1, odd and longer than FILL_PIECE.
-        let cases = [
+    /// Three designs the fill tests share, with their sample intervals: the fastest term
+    /// updated every 4 samples (1 kHz) beside a random walk; averaged terms, a Gauss–Markov
+    /// term and a walk (1 Hz); a lone slow Gauss–Markov term, updated beyond RESYNC.
+    fn designs() -> [(SlowNoise, f64); 3] {
+        [
             (
                 SlowNoise {
                     instability_floor_mps2: 4e-4,
@@ -931,16 +929,50 @@ mod tests {
                 },
                 1e-3,
             ),
-            (
-                SlowNoise {
-                    instability_floor_mps2: 0.0,
-                    instability_band_s: (1.0, 1000.0),
-                    gauss_markov: (0.0, 0.0),
-                    random_walk_mps2_rthz: 1e-2,
-                },
-                1e-3,
-            ),
-        ];
+        ]
+    }
+
+    /// Samples the fill tests write: several pieces and RESYNC instants, and a ragged end.
+    const TEST_LEN: usize = 3 * FILL_PIECE + 2 * RESYNC as usize + 77;
+
+    /// The ways the fill tests cut [`TEST_LEN`] samples: whole, pieces of 1, and odd pieces
+    /// shorter and longer than FILL_PIECE (cycled).
+    fn piece_plans() -> [Vec<usize>; 3] {
+        [vec![TEST_LEN], vec![1; 5000], vec![3, 4093, 1, 4097, 13000]]
+    }
+
+    /// Calls `fill(len)` for consecutive pieces of `n` samples cut as `plan` says (cycled).
+    fn in_pieces(n: usize, plan: &[usize], mut fill: impl FnMut(usize)) {
+        let mut left = n;
+        for len in plan.iter().cycle() {
+            if left == 0 {
+                break;
+            }
+            let len = (*len).min(left);
+            fill(len);
+            left -= len;
+        }
+    }
+
+    fn same_bits(a: &[f64], b: &[f64]) -> bool {
+        a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
+    }
+
+    #[test]
+    fn batched_fill_is_the_one_instant_at_a_time_fill_bit_for_bit() {
+        // Rates where the fastest term updates every 4 samples (1 kHz), every sample with
+        // averaged terms (1 Hz), and only every 2¹⁶ samples, beyond RESYNC (a lone slow
+        // Gauss–Markov term at 1 kHz), and a random walk updated every few samples, alone
+        // or beside another term; pieces of 1, odd and longer than FILL_PIECE.
+        let cases = designs().into_iter().chain([(
+            SlowNoise {
+                instability_floor_mps2: 0.0,
+                instability_band_s: (1.0, 1000.0),
+                gauss_markov: (0.0, 0.0),
+                random_walk_mps2_rthz: 1e-2,
+            },
+            1e-3,
+        )]);
         // A random walk updated every 1, 2 and 8 samples beside a slow Gauss–Markov term
         // (m = ⌊0.063 / K⌋ rounded down to a power of two here).
         let walks = [0.05, 0.025, 0.007].map(|k| {
@@ -960,32 +992,21 @@ mod tests {
             if c >= 4 {
                 assert_eq!(fresh.terms[0].m, [1, 2, 8][c - 4], "case {c}");
             }
-            let n = 3 * FILL_PIECE + 2 * RESYNC as usize + 77;
             let mut reference = fresh.clone();
-            let mut want = vec![0.0; n];
+            let mut want = vec![0.0; TEST_LEN];
             fill_reference(&mut reference, &mut want);
-            for pieces in [vec![n], vec![1; 5000], vec![3, 4093, 1, 4097, 13000]] {
+            for plan in piece_plans() {
                 let mut ax = fresh.clone();
                 let mut got = Vec::new();
-                let mut left = n;
-                for len in pieces.iter().cycle() {
-                    if left == 0 {
-                        break;
-                    }
-                    let len = (*len).min(left);
+                in_pieces(TEST_LEN, &plan, |len| {
                     let mut buf = vec![0.0; len];
                     ax.fill(&mut buf);
                     got.extend(buf);
-                    left -= len;
-                }
-                let same = want
-                    .iter()
-                    .zip(&got)
-                    .all(|(a, b)| a.to_bits() == b.to_bits());
+                });
                 assert!(
-                    same,
+                    same_bits(&want, &got),
                     "case {c}, pieces {:?}",
-                    &pieces[..pieces.len().min(5)]
+                    &plan[..plan.len().min(5)]
                 );
             }
         }
@@ -997,31 +1018,11 @@ mod tests {
         // terms, a lone slow term beyond RESYNC), and designs that differ between axes
         // (their instants differ: each axis in turn); pieces of 1, odd and longer than
         // FILL_PIECE, and starting from different positions.
-        let a = SlowNoise {
-            instability_floor_mps2: 4e-4,
-            instability_band_s: (1.0, 1000.0),
-            gauss_markov: (0.0, 0.0),
-            random_walk_mps2_rthz: 3e-5,
-        };
-        let b = SlowNoise {
-            instability_floor_mps2: 1e-3,
-            instability_band_s: (0.1, 100.0),
-            gauss_markov: (1e-3, 5.0),
-            random_walk_mps2_rthz: 1e-4,
-        };
-        let c = SlowNoise {
-            instability_floor_mps2: 0.0,
-            instability_band_s: (1.0, 1000.0),
-            gauss_markov: (1e-3, 2000.0),
-            random_walk_mps2_rthz: 0.0,
-        };
+        let [(a, _), (b, _), (c, _)] = designs();
         let none = SlowNoise {
             instability_floor_mps2: 0.0,
+            gauss_markov: (0.0, 0.0),
             ..c
-        };
-        let none = SlowNoise {
-            gauss_markov: (0.0, 0.0),
-            ..none
         };
         // The random walk's interval follows each axis's white noise: with a noisier z
         // (as on the ADXL335) its walk updates half as often, and the axes still go in
@@ -1036,7 +1037,6 @@ mod tests {
             ([a, a, none], 1e-3, w, false),
             ([none, none, none], 1e-3, w, false),
         ];
-        let n = 3 * FILL_PIECE + 2 * RESYNC as usize + 77;
         for (k, (noise, dt, white, lockstep)) in cases.iter().enumerate() {
             let fresh: [SlowAxis; 3] =
                 std::array::from_fn(|i| SlowAxis::new(&noise[i], 7, 2, i, *dt, white[i]));
@@ -1061,34 +1061,28 @@ mod tests {
                 .iter()
                 .map(|ax| {
                     let mut ax = ax.clone();
-                    let mut v = vec![0.0; n];
+                    let mut v = vec![0.0; TEST_LEN];
                     ax.fill(&mut v);
                     v
                 })
                 .collect();
-            for pieces in [vec![n], vec![1; 5000], vec![3, 4093, 1, 4097, 13000]] {
+            for plan in piece_plans() {
                 let mut axes = fresh.clone();
                 let mut got = [Vec::new(), Vec::new(), Vec::new()];
-                let mut left = n;
-                for len in pieces.iter().cycle() {
-                    if left == 0 {
-                        break;
-                    }
-                    let len = (*len).min(left);
+                in_pieces(TEST_LEN, &plan, |len| {
                     let mut bufs = [vec![0.0; len], vec![0.0; len], vec![0.0; len]];
                     let [b0, b1, b2] = &mut bufs;
                     SlowAxis::fill_three(&mut axes, [b0, b1, b2]);
                     for (g, b) in got.iter_mut().zip(bufs) {
                         g.extend(b);
                     }
-                    left -= len;
-                }
+                });
                 for i in 0..3 {
-                    let same = want[i]
-                        .iter()
-                        .zip(&got[i])
-                        .all(|(x, y)| x.to_bits() == y.to_bits());
-                    assert!(same, "case {k}, axis {i}, pieces {:?}", &pieces[..3]);
+                    assert!(
+                        same_bits(&want[i], &got[i]),
+                        "case {k}, axis {i}, pieces {:?}",
+                        &plan[..3]
+                    );
                 }
             }
         }

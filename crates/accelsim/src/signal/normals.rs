@@ -476,6 +476,7 @@ mod tests {
         }
         // Most wedge draws need no exp (the band between chord and tangent is thin).
         let share = decided as f64 / drawn as f64;
+        eprintln!("wedge draws settled by the bounds: {:.1} %", 100.0 * share);
         assert!(share > 0.9, "bounds decided {share:.3} of the wedge draws");
     }
 

@@ -10,8 +10,10 @@
 //! CHANGELOG.md.)
 
 use accelsim::model::equations::ModelForm;
+use accelsim::model::params::SlowNoise;
 use accelsim::model::params::{derive, Convention};
 use accelsim::model::part::{Instance, Part, Tolerance};
+use accelsim::signal::noise::SlowAxis;
 use accelsim::signal::normals::NormalStream;
 use accelsim::signal::sim::{Sample, SimConfig, Simulator};
 use accelsim::stream::{stream, Process};
@@ -107,4 +109,46 @@ fn first_outputs_of_a_stream_are_pinned() {
     let mut rng = stream(1, 2, 0, Process::WhiteNoise);
     let got: Vec<u64> = (0..3).map(|_| rng.next_u64()).collect();
     assert_eq!(got, PINNED_STREAM);
+}
+
+/// Samples 0, 1, 3, 4, 4095, 4096 and 9999 of the slow noise pinned in
+/// `slow_noise_of_a_seeded_axis_is_pinned` (m/s²), decimal values in the comments.
+const PINNED_SLOW: [u64; 7] = [
+    0xbf5a0b59e9e34aab, // -0.001589620405458329
+    0xbf5a5c552f26e955, // -0.001608927905734155
+    0xbf5b54a53066ead9, // -0.0016681302237048694
+    0xbf5add873a82e735, // -0.001639730509892035
+    0xbf431b9c6d75961c, // -0.0005831254774590375
+    0xbf4166268c797e4a, // -0.0005309761263098758
+    0xbf51b887f59c41f6, // -0.0010815932968776232
+];
+
+/// The slow noise of axis 0 of part 0 under seed 2026 at 1 kHz: a 40 µg bias-instability
+/// floor over 1 … 1000 s (eleven Gauss–Markov terms, the fastest updated every 4 samples),
+/// a Gauss–Markov term of 20 µg and 0.02 s (averaged over each sample interval) and a
+/// random walk of 3 µg·√Hz, read in pieces of 4096 and of 7 samples.
+#[test]
+fn slow_noise_of_a_seeded_axis_is_pinned() {
+    let g = 9.80665;
+    let noise = SlowNoise {
+        instability_floor_mps2: 40e-6 * g,
+        instability_band_s: (1.0, 1000.0),
+        gauss_markov: (20e-6 * g, 0.02),
+        random_walk_mps2_rthz: 3e-6 * g,
+    };
+    let picks = [0, 1, 3, 4, 4095, 4096, 9999];
+    for piece in [4096, 7] {
+        let mut axis = SlowAxis::new(&noise, 2026, 0, 0, 1e-3, 4e-4);
+        let mut out = vec![0.0; 10_000];
+        for p in out.chunks_mut(piece) {
+            axis.fill(p);
+        }
+        let got: Vec<u64> = picks.iter().map(|&i| out[i].to_bits()).collect();
+        assert_eq!(
+            got,
+            PINNED_SLOW,
+            "pieces of {piece}: got {:?}",
+            picks.map(|i| out[i])
+        );
+    }
 }

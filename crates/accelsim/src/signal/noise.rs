@@ -235,33 +235,34 @@ impl Term {
     #[inline]
     fn advance_recording(&mut self, deltas: &mut [f64]) {
         let inv_m = self.inv_m;
-        let (mut at, mut next) = (self.at, self.next);
-        let rng = &mut self.rng;
+        let mut next = self.next;
+        // The generator and the slope as locals, not behind `&mut self`: in registers, not
+        // stored and reloaded every update (the same generator, the same bits).
+        let mut rng = self.rng.clone();
         // The slope before each update is the one after the previous: carried, not
         // recomputed (the same value, the same bits).
-        let mut slope = (next - at) * inv_m;
-        let mut change = |next: f64, new_next: f64| {
-            let new = (new_next - next) * inv_m;
-            let d = new - slope;
-            slope = new;
-            d
-        };
+        let mut slope = (next - self.at) * inv_m;
+        let mut at = self.at;
         match &mut self.kind {
             Kind::GaussMarkov { phi, q } => {
                 let (phi, q) = (*phi, *q);
                 for d in deltas.iter_mut() {
-                    let e: f64 = StandardNormal.sample(rng);
+                    let e: f64 = StandardNormal.sample(&mut rng);
                     let new_next = phi * next + q * e;
-                    *d = change(next, new_next);
+                    let new = (new_next - next) * inv_m;
+                    *d = new - slope;
+                    slope = new;
                     (at, next) = (next, new_next);
                 }
             }
             Kind::RandomWalk { q } => {
                 let q = *q;
                 for d in deltas.iter_mut() {
-                    let e: f64 = StandardNormal.sample(rng);
+                    let e: f64 = StandardNormal.sample(&mut rng);
                     let new_next = next + q * e;
-                    *d = change(next, new_next);
+                    let new = (new_next - next) * inv_m;
+                    *d = new - slope;
+                    slope = new;
                     (at, next) = (next, new_next);
                 }
             }
@@ -276,16 +277,19 @@ impl Term {
                 let (phi, k, l11, l21, l22) = (*phi, *k, *l11, *l21, *l22);
                 let mut xs = *x;
                 for d in deltas.iter_mut() {
-                    let e: f64 = StandardNormal.sample(rng);
-                    let e2: f64 = StandardNormal.sample(rng);
+                    let e: f64 = StandardNormal.sample(&mut rng);
+                    let e2: f64 = StandardNormal.sample(&mut rng);
                     let y = k * xs + l21 * e + l22 * e2;
                     xs = phi * xs + l11 * e;
-                    *d = change(next, y);
+                    let new = (y - next) * inv_m;
+                    *d = new - slope;
+                    slope = new;
                     (at, next) = (next, y);
                 }
                 *x = xs;
             }
         }
+        self.rng = rng;
         (self.at, self.next) = (at, next);
     }
 

@@ -313,8 +313,6 @@ pub struct SlowAxis {
     deltas: Vec<Vec<f64>>,
     /// Work space: per [`RESYNC`] instant of the piece, each term's (value, slope) there.
     snaps: Vec<(f64, f64)>,
-    /// Work space: per term, how many of its recorded changes are applied.
-    used: Vec<usize>,
 }
 
 /// Samples between exact recomputations of a slow axis's total (a power of two).
@@ -504,7 +502,6 @@ impl SlowAxis {
             slope: 0.0,
             deltas,
             snaps: Vec::new(),
-            used: Vec::new(),
         };
         if s.is_active() {
             s.resync();
@@ -670,12 +667,16 @@ fn write_piece<const A: usize>(axes: [&mut SlowAxis; A], mut outs: [&mut [f64]; 
     debug_assert!(axes
         .iter()
         .all(|a| a.instants() == (step, lone) && a.index == start));
-    // How many of each term's recorded changes are applied, per axis.
-    let mut used: [Vec<usize>; A] = std::array::from_fn(|a| {
-        let mut u = std::mem::take(&mut axes[a].used);
-        u.clear();
-        u.resize(axes[a].terms.len(), 0);
-        u
+    // Per axis and term (in term order): m − 1 and the term's recorded changes not yet
+    // applied, a slice that shrinks from the front (no lookup through a vector of vectors
+    // and a count per change).
+    let mut rest: [Vec<(u64, &[f64])>; A] = std::array::from_fn(|a| {
+        axes[a]
+            .terms
+            .iter()
+            .zip(&axes[a].deltas)
+            .map(|(t, d)| (t.m - 1, &d[..]))
+            .collect()
     });
     let mut total: [f64; A] = std::array::from_fn(|a| axes[a].total);
     let mut slope: [f64; A] = std::array::from_fn(|a| axes[a].slope);
@@ -692,8 +693,11 @@ fn write_piece<const A: usize>(axes: [&mut SlowAxis; A], mut outs: [&mut [f64]; 
             let stop = next_multiple(i, lone + 1).min(end + 1);
             // ⌈(stop − i)/step⌉, step a power of two.
             let count = ((stop - i + step - 1) >> step.trailing_zeros()) as usize;
-            let d: [&[f64]; A] =
-                std::array::from_fn(|a| &axes[a].deltas[0][used[a][0]..used[a][0] + count]);
+            let d: [&[f64]; A] = std::array::from_fn(|a| {
+                let (now, later) = rest[a][0].1.split_at(count);
+                rest[a][0].1 = later;
+                now
+            });
             let state = (&mut p, &mut slope, &mut total);
             // The usual step lengths as straight-line code.
             match step_len {
@@ -712,19 +716,17 @@ fn write_piece<const A: usize>(axes: [&mut SlowAxis; A], mut outs: [&mut [f64]; 
                     }
                 }
             }
-            for u in &mut used {
-                u[0] += count;
-            }
             i += count as u64 * step;
             continue;
         }
         for a in 0..A {
-            for (ti, t) in axes[a].terms.iter().enumerate() {
-                if i & (t.m - 1) != 0 {
+            for (mask, d) in rest[a].iter_mut() {
+                if i & *mask != 0 {
                     break;
                 }
-                slope[a] += axes[a].deltas[ti][used[a][ti]];
-                used[a][ti] += 1;
+                let (first, later) = d.split_first().expect("a recorded change per update");
+                slope[a] += *first;
+                *d = later;
             }
         }
         if i & (RESYNC - 1) == 0 {
@@ -750,9 +752,6 @@ fn write_piece<const A: usize>(axes: [&mut SlowAxis; A], mut outs: [&mut [f64]; 
         axes[a].total = total[a];
         axes[a].slope = slope[a];
         axes[a].index = end;
-    }
-    for (a, u) in used.into_iter().enumerate() {
-        axes[a].used = u;
     }
 }
 

@@ -41,9 +41,11 @@ fn main() {
     let noise = full_chain_params().slow_noise[0];
     let axes = [0, 1, 2].map(|i| SlowAxis::new(&noise, 0, 0, i, 1.0 / RATE_HZ, 4e-4));
     let mut in_turn = axes.clone();
+    let mut blocks256 = axes.clone();
     let mut lockstep = axes;
     let mut out = [0, 1, 2].map(|_| vec![0.0f64; CHUNK]);
     let mut out_turn = out.clone();
+    let mut out256 = out.clone();
 
     type Case<'a> = (&'a str, Box<dyn FnMut() + 'a>);
     let mut cases: Vec<Case> = vec![
@@ -71,6 +73,20 @@ fn main() {
                 let [o0, o1, o2] = &mut out;
                 SlowAxis::fill_three(&mut lockstep, [o0, o1, o2]);
                 black_box(&out);
+            }),
+        ),
+        (
+            "slow_noise_3_axes_in_blocks_of_256",
+            Box::new(|| {
+                let [o0, o1, o2] = &mut out256;
+                for ((p0, p1), p2) in o0
+                    .chunks_mut(256)
+                    .zip(o1.chunks_mut(256))
+                    .zip(o2.chunks_mut(256))
+                {
+                    SlowAxis::fill_three(&mut blocks256, [p0, p1, p2]);
+                }
+                black_box(&out256);
             }),
         ),
         (

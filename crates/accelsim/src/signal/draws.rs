@@ -21,8 +21,9 @@ use crate::signal::normals::NormalStream;
 /// The streams themselves, drawn from in sample order.
 pub(crate) struct RandomSource {
     rngs: Box<[NormalStream; 3]>,
-    /// The slow noise per axis (`None` when the run has no slow-noise stage).
-    slow: Option<Box<[SlowAxis; 3]>>,
+    /// The slow noise per axis and its values drawn ahead (`None` when the run has no
+    /// slow-noise stage).
+    slow: Option<Box<SlowAhead>>,
     /// Normal draws per sample of a low-pass axis (0: the axis takes one draw per sample
     /// into `eps`).
     lp_draws: [usize; 3],
@@ -38,7 +39,13 @@ impl RandomSource {
     ) -> RandomSource {
         RandomSource {
             rngs: Box::new(rngs),
-            slow: slow.map(Box::new),
+            slow: slow.map(|axes| {
+                Box::new(SlowAhead {
+                    axes,
+                    values: Default::default(),
+                    used: 0,
+                })
+            }),
             lp_draws,
             white: [true; 3],
         }
@@ -74,8 +81,9 @@ impl RandomSource {
     /// A guide for dividing the work between threads, nothing more.
     pub(crate) fn costs(&self) -> ([f64; 3], f64) {
         let white = [0, 1, 2].map(|i| 14.0 * self.lp_draws[i].max(1) as f64);
-        let slow = self.slow.as_ref().map_or(0.0, |axes| {
-            axes.iter()
+        let slow = self.slow.as_ref().map_or(0.0, |s| {
+            s.axes
+                .iter()
                 .filter(|a| a.is_active())
                 .map(|a| 15.0 + 60.0 * a.draws_per_sample())
                 .sum()
@@ -113,8 +121,52 @@ impl RandomSource {
             }
         }
         if let Some(slow) = self.slow.as_mut() {
-            let [s0, s1, s2] = sx;
-            SlowAxis::fill_three(slow, [&mut s0[..m], &mut s1[..m], &mut s2[..m]]);
+            slow.take(sx, m);
+        }
+    }
+}
+
+/// Slow-noise values made per call of [`SlowAxis::fill_three`]: the fill's own piece, so
+/// that its per-call work (each term's updates in the piece, the piece's bookkeeping) is
+/// spread over 4096 samples rather than one block's 256.
+const SLOW_AHEAD: usize = 4096;
+
+/// The slow noise of three axes, filled [`SLOW_AHEAD`] samples at a time and handed out
+/// in order. Its values do not depend on how they are divided into fills (the noise
+/// module's tests), so the samples are the same bits as filling each block alone.
+struct SlowAhead {
+    axes: [SlowAxis; 3],
+    /// The last fill's values per axis, of which the first `used` are handed out.
+    values: [Vec<f64>; 3],
+    used: usize,
+}
+
+impl SlowAhead {
+    /// The next `m` values of each axis into `sx[i][..m]`.
+    fn take(&mut self, mut sx: [&mut [f64]; 3], m: usize) {
+        let mut done = 0;
+        while done < m {
+            let [s0, s1, s2] = &mut sx;
+            if self.used == self.values[0].len() && m - done >= SLOW_AHEAD {
+                // As many as a fill makes, or more: straight into place.
+                let outs = [&mut s0[done..m], &mut s1[done..m], &mut s2[done..m]];
+                SlowAxis::fill_three(&mut self.axes, outs);
+                return;
+            }
+            if self.used == self.values[0].len() {
+                let [v0, v1, v2] = &mut self.values;
+                for v in [&mut *v0, &mut *v1, &mut *v2] {
+                    v.resize(SLOW_AHEAD, 0.0);
+                }
+                SlowAxis::fill_three(&mut self.axes, [v0, v1, v2]);
+                self.used = 0;
+            }
+            let n = (m - done).min(self.values[0].len() - self.used);
+            for (out, v) in [s0, s1, s2].into_iter().zip(&self.values) {
+                out[done..done + n].copy_from_slice(&v[self.used..self.used + n]);
+            }
+            self.used += n;
+            done += n;
         }
     }
 }

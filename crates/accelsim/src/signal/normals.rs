@@ -411,13 +411,17 @@ impl NormalStream {
             s0 = _mm256_xor_si256(s0, s3);
             s2 = _mm256_xor_si256(s2, t);
             s3 = _mm256_or_si256(_mm256_slli_epi64::<45>(s3), _mm256_srli_epi64::<19>(s3));
-            // The tables read lane by lane: faster here than AVX2's gathers.
+            // The tables read lane by lane (faster here than AVX2's gathers): each lane's
+            // X[i] and X[i + 1] in one 16-byte load, the four pairs then sorted into the
+            // vector of X[i] and that of X[i + 1] by two shuffles.
             let mut i = [0u64; LANES];
             unsafe { _mm256_storeu_si256(i.as_mut_ptr().cast(), _mm256_and_si256(w, byte)) };
-            let at = |k: usize| X[i[k] as usize];
-            let next = |k: usize| X[i[k] as usize + 1];
-            let xi = _mm256_set_pd(at(3), at(2), at(1), at(0));
-            let xi1 = _mm256_set_pd(next(3), next(2), next(1), next(0));
+            // SAFETY: i[k] ≤ 255, so X[i[k]] and X[i[k] + 1] are within the 257 entries.
+            let pair = |k: usize| unsafe { _mm_loadu_pd(X.as_ptr().add(i[k] as usize)) };
+            let lo = _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(pair(0)), pair(2));
+            let hi = _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(pair(1)), pair(3));
+            let xi = _mm256_unpacklo_pd(lo, hi);
+            let xi1 = _mm256_unpackhi_pd(lo, hi);
             let f = _mm256_castsi256_pd(_mm256_or_si256(_mm256_srli_epi64::<12>(w), one));
             let u = _mm256_sub_pd(_mm256_add_pd(f, f), three);
             let x = _mm256_mul_pd(u, xi);

@@ -15,7 +15,7 @@
 use std::sync::mpsc::{channel, sync_channel, Receiver, Sender};
 use std::sync::Mutex;
 
-use crate::signal::noise::SlowAxis;
+use crate::signal::noise::{SlowAxis, FILL_PIECE};
 use crate::signal::normals::NormalStream;
 
 /// The streams themselves, drawn from in sample order.
@@ -126,10 +126,10 @@ impl RandomSource {
     }
 }
 
-/// Slow-noise values made per call of [`SlowAxis::fill_three`]: the fill's own piece, so
-/// that its per-call work (each term's updates in the piece, the piece's bookkeeping) is
-/// spread over 4096 samples rather than one block's 256.
-const SLOW_AHEAD: usize = 4096;
+/// Slow-noise values made per call of [`SlowAxis::fill_three`]: the fill's own piece
+/// ([`FILL_PIECE`], 4096), so that its per-piece work (each term's updates in the piece,
+/// the piece's bookkeeping) is spread over a whole piece rather than one block's 256.
+const SLOW_AHEAD: usize = FILL_PIECE;
 
 /// The slow noise of three axes, filled [`SLOW_AHEAD`] samples at a time and handed out
 /// in order. Its values do not depend on how they are divided into fills (the noise

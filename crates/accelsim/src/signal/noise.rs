@@ -319,7 +319,7 @@ pub struct SlowAxis {
 const RESYNC: u64 = 4096;
 
 /// Samples [`SlowAxis::fill`] handles at a time (bounds its work space).
-const FILL_PIECE: usize = 4096;
+pub(crate) const FILL_PIECE: usize = 4096;
 
 /// Largest power of two not above `x` (≥ 1).
 fn pow2_floor(x: f64) -> u64 {

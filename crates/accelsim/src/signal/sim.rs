@@ -233,7 +233,14 @@ impl<S: Scenario> Simulator<S> {
         let lp_draws = src.lp_draws();
         let ahead = match (self.full.as_deref(), work) {
             (Some(st), AheadWork::Model) => {
-                let k = BlockConstants::new(st, &self.part, &self.config, &self.sigma, &self.mask);
+                let k = BlockConstants::new(
+                    st,
+                    &self.part,
+                    &self.config,
+                    &self.sigma,
+                    &self.mask,
+                    self.scenario.constant_specific_force_mps2(),
+                );
                 let produce = modelled_inputs(st.clone(), k, self.scenario.clone(), src);
                 Ahead::start(self.total, lp_draws, true, true, None, produce)
             }
@@ -384,7 +391,14 @@ impl<S: Scenario> Simulator<S> {
     fn fill_full(&mut self, out: &mut [Sample]) -> usize {
         let n = (self.remaining().min(out.len() as u64)) as usize;
         let st = self.full.as_mut().expect("full chain");
-        let k = BlockConstants::new(st, &self.part, &self.config, &self.sigma, &self.mask);
+        let k = BlockConstants::new(
+            st,
+            &self.part,
+            &self.config,
+            &self.sigma,
+            &self.mask,
+            self.scenario.constant_specific_force_mps2(),
+        );
         let mut bufs = BlockBuffers::default();
         let mut z = [0, 1, 2].map(|i| st.filters[i].as_ref().map_or(0.0, |f| f.z));
         let mut start = self.next;
@@ -456,6 +470,10 @@ struct BlockConstants {
     lo: [f64; 3],
     hi: [f64; 3],
     mask: [f64; 3],
+    /// With the general form and a force that never changes
+    /// ([`Scenario::constant_specific_force_mps2`]), the force's part of each axis's sum
+    /// ([`general_force_part`]), computed once; `None` otherwise.
+    force_part: Option<[f64; 3]>,
 }
 
 impl BlockConstants {
@@ -465,10 +483,14 @@ impl BlockConstants {
         config: &SimConfig,
         sigma: &Vector3<f64>,
         mask: &Vector3<f64>,
+        constant_force: Option<Vector3<f64>>,
     ) -> BlockConstants {
         let c = part.coefficients;
         let mut prepared = Prepared::new(&c);
         prepared.b += st.turn_on;
+        let force_part = constant_force
+            .filter(|_| config.model == ModelForm::General)
+            .map(|f| [0, 1, 2].map(|i| general_force_part(i, &prepared, [f[0], f[1], f[2]])));
         let t0 = part.reference_temperature_c;
         let fixed_dt = if st.chain.temperature {
             st.temperature.constant_value().map(|t| t - t0)
@@ -505,6 +527,7 @@ impl BlockConstants {
             lo,
             hi,
             mask: (*mask).into(),
+            force_part,
         }
     }
 }
@@ -586,13 +609,16 @@ impl<'a> BlockIo<'a> {
 ///
 /// in the same order of operations as [`Prepared::general_scaled`] (so the same bits),
 /// `coef` = [σ_i (0 on filtered axes), b_T,i, s_T,i]. With `no_temperature` (ΔT ≡ 0) the
-/// temperature terms, which would add exact zeros, are skipped.
+/// temperature terms, which would add exact zeros, are skipped. With `force_part` (a force
+/// that never changes) the sum's first four terms are that value ([`general_force_part`]:
+/// the same operations, done once), and `force` is not read.
 #[allow(clippy::too_many_arguments, clippy::needless_range_loop)]
 #[inline(always)]
 fn general_axis(
     i: usize,
     p: &Prepared,
     force: &[[f64; BLOCK]; 3],
+    force_part: Option<f64>,
     eps: &[f64],
     temp: &[f64],
     no_temperature: bool,
@@ -600,6 +626,24 @@ fn general_axis(
     x: &mut [f64],
 ) {
     let [white, btc, stc] = coef;
+    if let Some(f) = force_part {
+        let s = p.scale[i];
+        let m = x.len();
+        let (eps, temp) = (&eps[..m], &temp[..m]);
+        if no_temperature {
+            for k in 0..m {
+                let w = x[k] + white * eps[k];
+                x[k] = (f + w) * s;
+            }
+        } else {
+            for k in 0..m {
+                let d_t = temp[k];
+                let w = x[k] + btc * d_t + white * eps[k];
+                x[k] = (f + w) * (s + stc * d_t);
+            }
+        }
+        return;
+    }
     let (c0, c1, c2) = (p.coupling[(i, 0)], p.coupling[(i, 1)], p.coupling[(i, 2)]);
     let (q, b, s) = (p.quadratic[i], p.b[i], p.scale[i]);
     let m = x.len();
@@ -626,6 +670,15 @@ fn general_axis(
             x[k] = u * (s + stc * d_t);
         }
     }
+}
+
+/// The part of axis `i`'s general-form sum that depends on the force alone,
+/// (((f_i + Σ_j C_ij f_j) + n_i f_i²) + B_i), in [`general_axis`]'s order of operations.
+#[inline(always)]
+fn general_force_part(i: usize, p: &Prepared, f: [f64; 3]) -> f64 {
+    let (c0, c1, c2) = (p.coupling[(i, 0)], p.coupling[(i, 1)], p.coupling[(i, 2)]);
+    let cf = c0 * f[0] + c1 * f[1] + c2 * f[2];
+    f[i] + cf + p.quadratic[i] * (f[i] * f[i]) + p.b[i]
 }
 
 /// Evaluates one block: sample k of `block` is sample number `start + k` of the run.
@@ -666,6 +719,10 @@ impl FullChain {
                 .temperature
                 .fill_delta(start, k.dt, k.t0, &mut b.temp[..m]),
         }
+        if k.force_part.is_some() {
+            // The model reads the force's part from `k`, not the block's force.
+            return;
+        }
         let [f0, f1, f2] = &mut b.force;
         for (j, ((x, y), z)) in f0[..m]
             .iter_mut()
@@ -701,6 +758,7 @@ impl FullChain {
                     i,
                     &k.prepared,
                     &b.force,
+                    k.force_part.map(|f| f[i]),
                     &io.eps[i][..m],
                     &b.temp[..m],
                     k.fixed_dt == Some(0.0),
@@ -1017,7 +1075,7 @@ mod tests {
         .unwrap()
     }
 
-    fn collect(mut s: Simulator<Still>, chunk: usize) -> Vec<Sample> {
+    fn collect<S: Scenario>(mut s: Simulator<S>, chunk: usize) -> Vec<Sample> {
         let mut out = Vec::new();
         let mut buf = vec![[0.0; 3]; chunk];
         loop {
@@ -1076,6 +1134,28 @@ mod tests {
         anti_alias: bool,
         ahead: Option<AheadWork>,
     ) -> Simulator<Still> {
+        let still = Still::new(Orientation::default(), 9.81);
+        full_run_in(
+            still,
+            Chain::full(),
+            seconds,
+            seed,
+            ramp_s,
+            anti_alias,
+            ahead,
+        )
+    }
+
+    /// [`full_run`] in `scenario`, with the stages of `chain`.
+    fn full_run_in<S: Scenario + Clone + Send + 'static>(
+        scenario: S,
+        chain: Chain,
+        seconds: f64,
+        seed: u64,
+        ramp_s: f64,
+        anti_alias: bool,
+        ahead: Option<AheadWork>,
+    ) -> Simulator<S> {
         let mut p = derive(
             &crate::spec::catalog::get("adxl335").unwrap().unwrap(),
             Convention::Datasheet,
@@ -1092,15 +1172,10 @@ mod tests {
             rate_hz: 1000.0,
             duration_s: seconds,
             seed,
-            chain: Chain::full(),
+            chain,
             ..SimConfig::default()
         };
-        let mut s = Simulator::new(
-            Part::new(&p, Instance::Worst),
-            Still::new(Orientation::default(), 9.81),
-            cfg,
-        )
-        .unwrap();
+        let mut s = Simulator::new(Part::new(&p, Instance::Worst), scenario, cfg).unwrap();
         s.set_temperature(Temperature::Ramp {
             start_c: 25.0,
             end_c: 85.0,
@@ -1114,6 +1189,54 @@ mod tests {
 
     fn bits(v: &[Sample]) -> Vec<[u64; 3]> {
         v.iter().map(|s| s.map(f64::to_bits)).collect()
+    }
+
+    /// A still scenario that does not say its force is constant: the engine evaluates the
+    /// force's part of the sensor equation per sample.
+    #[derive(Clone)]
+    struct Unannounced(Still);
+
+    impl Scenario for Unannounced {
+        fn specific_force_mps2(&self, t_s: f64) -> Vector3<f64> {
+            self.0.specific_force_mps2(t_s)
+        }
+    }
+
+    #[test]
+    fn a_constant_force_evaluated_once_gives_the_per_sample_bits() {
+        // Tilted, so every coupling and quadratic term is non-zero; with the temperature
+        // ramp, a fixed temperature and no temperature; in line and drawn ahead.
+        let still = Still::new(
+            Orientation {
+                roll_deg: 31.0,
+                pitch_deg: -47.0,
+                yaw_deg: 12.0,
+            },
+            9.81,
+        );
+        assert!(still.specific_force_mps2.iter().all(|&f| f.abs() > 1.0));
+        let no_temperature = Chain {
+            temperature: false,
+            ..Chain::full()
+        };
+        for (chain, ramp_s) in [
+            (Chain::full(), 4.0),
+            (no_temperature, 4.0),
+            (Chain::full(), 0.0),
+        ] {
+            for ahead in [None, Some(AheadWork::Model)] {
+                let want = bits(&collect(
+                    full_run_in(Unannounced(still), chain, 8.0, 9, ramp_s, false, ahead),
+                    1000,
+                ));
+                let got = bits(&collect(
+                    full_run_in(still, chain, 8.0, 9, ramp_s, false, ahead),
+                    1000,
+                ));
+                assert_eq!(want.len(), 8000);
+                assert!(got == want, "{chain:?}, ramp {ramp_s} s, {ahead:?}");
+            }
+        }
     }
 
     #[test]

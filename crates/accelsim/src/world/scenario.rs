@@ -42,6 +42,14 @@ impl Orientation {
 pub trait Scenario {
     /// Specific force at time `t_s`, m/s², sensor frame.
     fn specific_force_mps2(&self, t_s: f64) -> Vector3<f64>;
+
+    /// The specific force when it is the same at every instant of the run, m/s² (`None`,
+    /// the default, when it may change). The engine then evaluates the force's part of the
+    /// sensor equation once per call, not once per sample (the same values: the same
+    /// operations in the same order, done once).
+    fn constant_specific_force_mps2(&self) -> Option<Vector3<f64>> {
+        None
+    }
 }
 
 /// A sensor lying still at an orientation under local gravity `gravity_mps2`.
@@ -65,6 +73,11 @@ impl Scenario for Still {
     #[inline]
     fn specific_force_mps2(&self, _t_s: f64) -> Vector3<f64> {
         self.specific_force_mps2
+    }
+
+    #[inline]
+    fn constant_specific_force_mps2(&self) -> Option<Vector3<f64>> {
+        Some(self.specific_force_mps2)
     }
 }
 

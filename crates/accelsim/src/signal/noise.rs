@@ -54,7 +54,8 @@
 
 use rand_distr::{Distribution, StandardNormal};
 
-use crate::stream::{stream, Process, StreamRng};
+use crate::signal::normals::ClassicNormals;
+use crate::stream::{key, stream, Process};
 
 /// Ratio of successive correlation times of the bias-instability terms.
 pub const INSTABILITY_POLE_RATIO: f64 = 3.0;
@@ -185,7 +186,9 @@ struct Term {
     at: f64,
     /// Value at the next update instant.
     next: f64,
-    rng: StreamRng,
+    /// The term's stream: `rand_distr`'s standard normals on its own Xoshiro256++
+    /// ([`ClassicNormals`]: the same draws, bit for bit).
+    rng: ClassicNormals,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -209,7 +212,7 @@ enum Kind {
 
 impl Term {
     fn advance(&mut self) {
-        let e: f64 = StandardNormal.sample(&mut self.rng);
+        let e: f64 = self.rng.next_normal();
         self.at = self.next;
         self.next = match self.kind {
             Kind::GaussMarkov { phi, q } => phi * self.at + q * e,
@@ -222,7 +225,7 @@ impl Term {
                 l22,
                 ref mut x,
             } => {
-                let e2: f64 = StandardNormal.sample(&mut self.rng);
+                let e2: f64 = self.rng.next_normal();
                 let y = k * *x + l21 * e + l22 * e2;
                 *x = phi * *x + l11 * e;
                 y
@@ -247,7 +250,7 @@ impl Term {
             Kind::GaussMarkov { phi, q } => {
                 let (phi, q) = (*phi, *q);
                 for d in deltas.iter_mut() {
-                    let e: f64 = StandardNormal.sample(&mut rng);
+                    let e: f64 = rng.next_normal();
                     let new_next = phi * next + q * e;
                     let new = (new_next - next) * inv_m;
                     *d = new - slope;
@@ -258,7 +261,7 @@ impl Term {
             Kind::RandomWalk { q } => {
                 let q = *q;
                 for d in deltas.iter_mut() {
-                    let e: f64 = StandardNormal.sample(&mut rng);
+                    let e: f64 = rng.next_normal();
                     let new_next = next + q * e;
                     let new = (new_next - next) * inv_m;
                     *d = new - slope;
@@ -277,8 +280,8 @@ impl Term {
                 let (phi, k, l11, l21, l22) = (*phi, *k, *l11, *l21, *l22);
                 let mut xs = *x;
                 for d in deltas.iter_mut() {
-                    let e: f64 = StandardNormal.sample(&mut rng);
-                    let e2: f64 = StandardNormal.sample(&mut rng);
+                    let e: f64 = rng.next_normal();
+                    let e2: f64 = rng.next_normal();
                     let y = k * xs + l21 * e + l22 * e2;
                     xs = phi * xs + l11 * e;
                     let new = (y - next) * inv_m;
@@ -409,9 +412,8 @@ impl SlowAxis {
         let mut gm = |sigma: f64, t_c: f64, process: Process| {
             let m = pow2_floor(t_c / (16.0 * dt_s));
             let phi = (-(m as f64) * dt_s / t_c).exp();
-            let mut rng = stream(seed, part, axis, process);
-            let x0 =
-                sigma * <StandardNormal as Distribution<f64>>::sample(&StandardNormal, &mut rng);
+            let mut rng = ClassicNormals::from_key(key(seed, part, axis, process));
+            let x0 = sigma * rng.next_normal();
             let mut t = Term {
                 kind: Kind::GaussMarkov {
                     phi,
@@ -448,9 +450,8 @@ impl SlowAxis {
         }
         for (sigma, t_c, process) in averaged {
             let (phi, k, l11, l21, l22) = averaged_gm(sigma, t_c, dt_s);
-            let mut rng = stream(seed, part, axis, process);
-            let x0 =
-                sigma * <StandardNormal as Distribution<f64>>::sample(&StandardNormal, &mut rng);
+            let mut rng = ClassicNormals::from_key(key(seed, part, axis, process));
+            let x0 = sigma * rng.next_normal();
             let mut t = Term {
                 kind: Kind::AveragedGm {
                     phi,
@@ -488,7 +489,7 @@ impl SlowAxis {
                 inv_m: 1.0 / m as f64,
                 at: 0.0,
                 next: 0.0,
-                rng: stream(seed, part, axis, Process::RandomWalk),
+                rng: ClassicNormals::from_key(key(seed, part, axis, Process::RandomWalk)),
             };
             t.advance();
             terms.push(t);
@@ -826,7 +827,7 @@ mod tests {
                 inv_m: 1.0,
                 at: 0.0,
                 next: 0.0,
-                rng: stream(9, i as u64, 0, Process::Instability(0)),
+                rng: ClassicNormals::from_key(key(9, i as u64, 0, Process::Instability(0))),
             };
             let y: Vec<f64> = (0..n)
                 .map(|_| {

@@ -444,6 +444,120 @@ impl NormalStream {
     }
 }
 
+/// `F` as rand_distr 0.6 rounds it: the same but for entries 0, 3 and 94, one unit in the
+/// last place apart (its table was printed from another computation). [`ClassicNormals`]
+/// must reproduce that crate's draws bit for bit, so it takes the crate's values.
+const F_CLASSIC: [f64; 257] = {
+    let mut f = F;
+    f[0] = 0.000477467764586655;
+    f[3] = 0.004037972593371872;
+    f[94] = 0.2064054063986793;
+    f
+};
+
+/// One Xoshiro256++ generator and, drawn from it, the standard normals of
+/// `rand_distr::StandardNormal` (version 0.6) bit for bit: the generator seeded as
+/// `rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(key)` (the four state words are the
+/// first four outputs of SplitMix64 from `key`), the same 256-layer ziggurat as
+/// [`NormalStream`]'s lanes (`X` and `F_CLASSIC`), and that crate's rarely taken steps: the
+/// tail from two `Open01` uniforms, the wedge against `exp` with a `[0, 1)` uniform of 53
+/// bits (decided as `exp` decides, mostly without it: `below_curve`). The slow noise's
+/// terms draw from these, one stream per term: the format their seeded values have always
+/// had (its tests compare with `rand_distr` itself).
+#[derive(Debug, Clone)]
+pub(crate) struct ClassicNormals {
+    s: [u64; 4],
+}
+
+impl ClassicNormals {
+    /// The stream of `key` ([`crate::stream::stream`]'s generator).
+    pub(crate) fn from_key(key: u64) -> ClassicNormals {
+        let mut z = key;
+        let mut s = [0u64; 4];
+        for w in s.iter_mut() {
+            *w = splitmix64(&mut z);
+        }
+        if s == [0; 4] {
+            // rand_xoshiro maps the one forbidden state to another seed; SplitMix64 never
+            // gives four zeros in a row, so this is never met.
+            s[0] = 1;
+        }
+        ClassicNormals { s }
+    }
+
+    /// The generator's next output.
+    #[inline(always)]
+    fn next_u64(&mut self) -> u64 {
+        xoshiro_step(&mut self.s)
+    }
+
+    /// The next standard normal.
+    #[inline]
+    pub(crate) fn next_normal(&mut self) -> f64 {
+        let w = self.next_u64();
+        let (i, _, x) = NormalStream::layer(w);
+        if x.abs() < X[i + 1] {
+            x
+        } else {
+            self.rest(w)
+        }
+    }
+
+    /// rand_distr's `StandardUniform` f64: the top 53 bits, times 2⁻⁵³, in [0, 1).
+    fn uniform(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+    }
+
+    /// rand_distr's `Open01` f64: the top 52 bits as the fraction of a number in [1, 2),
+    /// less 1 − 2⁻⁵³, in (0, 1).
+    fn open01(&mut self) -> f64 {
+        f64::from_bits((self.next_u64() >> 12) | 0x3FF0_0000_0000_0000) - (1.0 - f64::EPSILON / 2.0)
+    }
+
+    /// The draw whose output `w` failed the first test, as rand_distr finishes it.
+    #[cold]
+    #[inline(never)]
+    fn rest(&mut self, w: u64) -> f64 {
+        let (mut i, mut u, mut x) = NormalStream::layer(w);
+        loop {
+            if i == 0 {
+                // The tail, with rand_distr's loop and signs.
+                let (mut a, mut b) = (1.0f64, 0.0f64);
+                while -2.0 * b < a * a {
+                    let (a1, b1) = (self.open01(), self.open01());
+                    a = a1.ln() / R;
+                    b = b1.ln();
+                }
+                return if u < 0.0 { a - R } else { R - a };
+            }
+            // rand_distr compares with (−x·x/2).exp(); (−0.5·|x|)·|x| is the same number
+            // (a factor of 2 moves no rounding), which `below_curve` decides as exp does.
+            let y = F_CLASSIC[i + 1] + (F_CLASSIC[i] - F_CLASSIC[i + 1]) * self.uniform();
+            if below_curve(i, x.abs(), y) {
+                return x;
+            }
+            (i, u, x) = NormalStream::layer(self.next_u64());
+            if x.abs() < X[i + 1] {
+                return x;
+            }
+        }
+    }
+}
+
+/// One step of Xoshiro256++ (Blackman & Vigna) on the state `s`: its output.
+#[inline(always)]
+fn xoshiro_step(s: &mut [u64; 4]) -> u64 {
+    let out = s[0].wrapping_add(s[3]).rotate_left(23).wrapping_add(s[0]);
+    let t = s[1] << 17;
+    s[2] ^= s[0];
+    s[3] ^= s[1];
+    s[1] ^= s[2];
+    s[0] ^= s[3];
+    s[2] ^= t;
+    s[3] = s[3].rotate_left(45);
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -482,6 +596,20 @@ mod tests {
         let share = decided as f64 / drawn as f64;
         eprintln!("wedge draws settled by the bounds: {:.1} %", 100.0 * share);
         assert!(share > 0.9, "bounds decided {share:.3} of the wedge draws");
+    }
+
+    #[test]
+    fn classic_normals_are_rand_distr_standard_normal_bit_for_bit() {
+        use rand_distr::{Distribution, StandardNormal};
+        // 2²⁰ draws per key: about 12 600 through the wedges and 270 through the tail.
+        for key in [0u64, 1, 99, 2026, 0xdead_beef] {
+            let mut ours = ClassicNormals::from_key(key);
+            let mut theirs = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(key);
+            for k in 0..1 << 20 {
+                let (a, b): (f64, f64) = (ours.next_normal(), StandardNormal.sample(&mut theirs));
+                assert_eq!(a.to_bits(), b.to_bits(), "key {key}, draw {k}: {a} vs {b}");
+            }
+        }
     }
 
     #[test]

@@ -20,7 +20,8 @@ use accelsim::model::equations::ModelForm;
 use accelsim::signal::chain::OutputStage;
 use accelsim::signal::noise::SlowAxis;
 use accelsim::signal::sim::{Chain, Sample, Simulator};
-use accelsim::stream::{stream, Process, StreamRng};
+use accelsim::signal::normals::ClassicNormals;
+use accelsim::stream::{key, Process};
 use accelsim::world::scenario::Still;
 
 mod common;
@@ -36,7 +37,9 @@ fn main() {
     let (full, stage) = full_chain();
     let sigma = [2.0e-2, 2.0e-2, 2.5e-2];
     let mut white = WhiteDraws::new();
-    let mut slow: [StreamRng; 3] = [0, 1, 2].map(|axis| stream(0, 0, axis, Process::RandomWalk));
+    // The slow terms' normals as the engine draws them (rand_distr's, bit for bit).
+    let mut slow: [ClassicNormals; 3] =
+        [0, 1, 2].map(|axis| ClassicNormals::from_key(key(0, 0, axis, Process::RandomWalk)));
     let mut slow_buf = vec![0.0f64; full_chain_slow_draws()];
     let noise = full_chain_params().slow_noise[0];
     let axes = [0, 1, 2].map(|i| SlowAxis::new(&noise, 0, 0, i, 1.0 / RATE_HZ, 4e-4));
@@ -57,7 +60,7 @@ fn main() {
                 black_box(&draws);
                 for rng in slow.iter_mut() {
                     for v in black_box(&mut slow_buf[..]).iter_mut() {
-                        *v = normal(rng);
+                        *v = rng.next_normal();
                     }
                 }
                 black_box(&slow_buf);

@@ -465,13 +465,13 @@ const F_CLASSIC: [f64; 257] = {
 /// terms draw from these, one stream per term: the format their seeded values have always
 /// had (its tests compare with `rand_distr` itself).
 #[derive(Debug, Clone)]
-pub(crate) struct ClassicNormals {
+pub struct ClassicNormals {
     s: [u64; 4],
 }
 
 impl ClassicNormals {
     /// The stream of `key` ([`crate::stream::stream`]'s generator).
-    pub(crate) fn from_key(key: u64) -> ClassicNormals {
+    pub fn from_key(key: u64) -> ClassicNormals {
         let mut z = key;
         let mut s = [0u64; 4];
         for w in s.iter_mut() {
@@ -493,7 +493,7 @@ impl ClassicNormals {
 
     /// The next standard normal.
     #[inline]
-    pub(crate) fn next_normal(&mut self) -> f64 {
+    pub fn next_normal(&mut self) -> f64 {
         let w = self.next_u64();
         let (i, _, x) = NormalStream::layer(w);
         if x.abs() < X[i + 1] {

@@ -19,8 +19,8 @@ use std::time::Instant;
 use accelsim::model::equations::ModelForm;
 use accelsim::signal::chain::OutputStage;
 use accelsim::signal::noise::SlowAxis;
-use accelsim::signal::sim::{Chain, Sample, Simulator};
 use accelsim::signal::normals::ClassicNormals;
+use accelsim::signal::sim::{Chain, Sample, Simulator};
 use accelsim::stream::{key, Process};
 use accelsim::world::scenario::Still;
 

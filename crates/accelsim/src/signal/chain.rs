@@ -392,12 +392,46 @@ impl OutputStage {
         }
     }
 
-    twin! {
-        /// Converts every sample of `samples` in place, the same values as
-        /// [`OutputStage::convert`] per value (bit for bit), with the stage's `match` taken
-        /// once per call rather than once per value, four samples at a time.
-        pub fn convert_block / convert_block_avx2 / convert_block_as_built
-            (&self, samples: &mut [[f64; 3]])
+    /// Converts every sample of `samples` in place, the same values as
+    /// [`OutputStage::convert`] per value (bit for bit), with the stage's `match` taken once
+    /// per call rather than once per value, four samples at a time; where the CPU has AVX2,
+    /// ADC counts within the swing by [`counts_avx2`] and the rest by the same code as
+    /// built compiled for AVX2 (the same operations, the same bits).
+    pub fn convert_block(&self, samples: &mut [[f64; 3]]) {
+        #[cfg(target_arch = "x86_64")]
+        if crate::signal::wide::avx2() {
+            // SAFETY (both calls): the CPU has AVX2 (`wide::avx2`).
+            if let Some(c) = self.counts_in_range() {
+                return unsafe { counts_avx2(&c, samples) };
+            }
+            return unsafe { self.convert_block_avx2(samples) };
+        }
+        self.convert_block_as_built(samples)
+    }
+
+    /// [`OutputStage::convert_block_as_built`] compiled with AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn convert_block_avx2(&self, samples: &mut [[f64; 3]]) {
+        self.convert_block_as_built(samples)
+    }
+
+    /// The constants of ADC counts with a swing whose ends give 0 < V·counts/V < 2⁵¹ (every
+    /// product then in the range of `round_half_away_positive`); `None` for other stages.
+    fn counts_in_range(&self) -> Option<CountsInRange> {
+        let Stage::Counts { .. } = self.stage else {
+            return None;
+        };
+        let (lo, hi) = self.swing?;
+        let cpv = self.counts_per_volt;
+        (lo * cpv > 0.0 && hi * cpv < 2_251_799_813_685_248.0).then(|| CountsInRange {
+            zero: by_position(self.zero_v),
+            sens: by_position(self.sens_v),
+            lo,
+            hi,
+            cpv,
+            max: self.max_count,
+        })
     }
 
     #[inline(always)]
@@ -419,12 +453,8 @@ impl OutputStage {
                 let (cpv, max) = (self.counts_per_volt, self.max_count);
                 // With a swing whose ends give 0 < V·counts/V < 2⁵¹, every product is in
                 // the range of `round_half_away_positive` (straight-line arithmetic).
-                if clip && lo * cpv > 0.0 && hi * cpv < 2_251_799_813_685_248.0 {
-                    let (zero, sens) = (by_position(self.zero_v), by_position(self.sens_v));
-                    by_fours(samples, |v, i| {
-                        let u = clamp_fast(zero[i] + sens[i] * v, lo, hi);
-                        clamp_fast(round_half_away_positive(u * cpv), 0.0, max)
-                    });
+                if let Some(c) = self.counts_in_range() {
+                    by_fours(samples, |v, i| c.value(v, i));
                     return;
                 }
                 for s in samples.iter_mut() {
@@ -452,6 +482,75 @@ impl OutputStage {
         match self.swing {
             Some((lo, hi)) => v.clamp(lo, hi),
             None => v,
+        }
+    }
+}
+
+/// ADC counts within the swing ([`OutputStage::counts_in_range`]): per value at position
+/// `p` of [`by_fours`]'s groups, u = clamp(zero_p + sens_p·v, lo, hi), then
+/// clamp(round_half_away_positive(u·counts/V), 0, max).
+#[derive(Debug, Clone, Copy)]
+struct CountsInRange {
+    zero: [f64; 12],
+    sens: [f64; 12],
+    lo: f64,
+    hi: f64,
+    cpv: f64,
+    max: f64,
+}
+
+impl CountsInRange {
+    #[inline(always)]
+    fn value(&self, v: f64, p: usize) -> f64 {
+        let u = clamp_fast(self.zero[p] + self.sens[p] * v, self.lo, self.hi);
+        clamp_fast(round_half_away_positive(u * self.cpv), 0.0, self.max)
+    }
+}
+
+/// [`CountsInRange::value`] on every value of `samples`, four samples (three vectors of four
+/// values) at a time in AVX2 registers, written out: the same IEEE 754 operations on the same
+/// operands, in the same order, so the same bits. `clamp_fast(x, lo, hi)` is
+/// `min(hi, max(lo, x))` with `x` as the second operand, which is what both instructions
+/// return on a tie or a NaN (as `clamp_fast` does).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn counts_avx2(c: &CountsInRange, samples: &mut [[f64; 3]]) {
+    use std::arch::x86_64::*;
+    let ld = |a: &[f64]| unsafe { _mm256_loadu_pd(a.as_ptr()) };
+    let zero = [ld(&c.zero[0..4]), ld(&c.zero[4..8]), ld(&c.zero[8..12])];
+    let sens = [ld(&c.sens[0..4]), ld(&c.sens[4..8]), ld(&c.sens[8..12])];
+    let (lo, hi) = (_mm256_set1_pd(c.lo), _mm256_set1_pd(c.hi));
+    let (cpv, max, nil) = (
+        _mm256_set1_pd(c.cpv),
+        _mm256_set1_pd(c.max),
+        _mm256_setzero_pd(),
+    );
+    let (two52, half, one) = (
+        _mm256_set1_pd(4_503_599_627_370_496.0),
+        _mm256_set1_pd(0.5),
+        _mm256_set1_pd(1.0),
+    );
+    let mut groups = samples.chunks_exact_mut(4);
+    for g in &mut groups {
+        let flat: &mut [f64; 12] = g.as_flattened_mut().try_into().expect("4 × 3 values");
+        for q in 0..3 {
+            // SAFETY: flat[4q .. 4q + 4] are four values of the group.
+            let v = unsafe { _mm256_loadu_pd(flat.as_ptr().add(4 * q)) };
+            let u = _mm256_add_pd(zero[q], _mm256_mul_pd(sens[q], v));
+            let u = _mm256_min_pd(hi, _mm256_max_pd(lo, u));
+            let x = _mm256_mul_pd(u, cpv);
+            // round_half_away_positive: r = (x + 2⁵²) − 2⁵², plus 1 where x − r = 0.5.
+            let r = _mm256_sub_pd(_mm256_add_pd(x, two52), two52);
+            let tie = _mm256_cmp_pd::<_CMP_EQ_OQ>(_mm256_sub_pd(x, r), half);
+            let r = _mm256_add_pd(r, _mm256_and_pd(tie, one));
+            let out = _mm256_min_pd(max, _mm256_max_pd(nil, r));
+            // SAFETY: as the load.
+            unsafe { _mm256_storeu_pd(flat.as_mut_ptr().add(4 * q), out) };
+        }
+    }
+    for s in groups.into_remainder() {
+        for (i, v) in s.iter_mut().enumerate() {
+            *v = c.value(*v, i);
         }
     }
 }

@@ -395,8 +395,8 @@ impl OutputStage {
     /// Converts every sample of `samples` in place, the same values as
     /// [`OutputStage::convert`] per value (bit for bit), with the stage's `match` taken once
     /// per call rather than once per value, four samples at a time; where the CPU has AVX2,
-    /// ADC counts within the swing by [`counts_avx2`] and the rest by the same code as
-    /// built compiled for AVX2 (the same operations, the same bits).
+    /// ADC counts within the swing by an AVX2 kernel written out and the rest by the same
+    /// code as built compiled for AVX2 (the same operations, the same bits).
     pub fn convert_block(&self, samples: &mut [[f64; 3]]) {
         #[cfg(target_arch = "x86_64")]
         if crate::signal::wide::avx2() {

@@ -233,14 +233,7 @@ impl<S: Scenario> Simulator<S> {
         let lp_draws = src.lp_draws();
         let ahead = match (self.full.as_deref(), work) {
             (Some(st), AheadWork::Model) => {
-                let k = BlockConstants::new(
-                    st,
-                    &self.part,
-                    &self.config,
-                    &self.sigma,
-                    &self.mask,
-                    self.scenario.constant_specific_force_mps2(),
-                );
+                let k = self.block_constants();
                 let produce = modelled_inputs(st.clone(), k, self.scenario.clone(), src);
                 Ahead::start(self.total, lp_draws, true, true, None, produce)
             }
@@ -378,6 +371,18 @@ impl<S: Scenario> Simulator<S> {
         n
     }
 
+    /// The full chain's per-call constants ([`BlockConstants`]).
+    fn block_constants(&self) -> BlockConstants {
+        BlockConstants::new(
+            self.full.as_deref().expect("full chain"),
+            &self.part,
+            &self.config,
+            &self.sigma,
+            &self.mask,
+            self.scenario.constant_specific_force_mps2(),
+        )
+    }
+
     /// The full chain, a block of [`BLOCK`] samples at a time, structure-of-arrays: the
     /// random draws and slow noise of the block first ([`RandomSource::draw`]), its
     /// temperature and true specific force ([`FullChain::block_conditions`]), then the model
@@ -390,15 +395,8 @@ impl<S: Scenario> Simulator<S> {
     /// does not depend on the block or chunk size.
     fn fill_full(&mut self, out: &mut [Sample]) -> usize {
         let n = (self.remaining().min(out.len() as u64)) as usize;
+        let k = self.block_constants();
         let st = self.full.as_mut().expect("full chain");
-        let k = BlockConstants::new(
-            st,
-            &self.part,
-            &self.config,
-            &self.sigma,
-            &self.mask,
-            self.scenario.constant_specific_force_mps2(),
-        );
         let mut bufs = BlockBuffers::default();
         let mut z = [0, 1, 2].map(|i| st.filters[i].as_ref().map_or(0.0, |f| f.z));
         let mut start = self.next;

@@ -662,6 +662,8 @@ mod tests {
             a.fill(&mut va);
             wide::baseline(|| b.fill(&mut vb));
             assert!(va.iter().zip(&vb).all(|(x, y)| x.to_bits() == y.to_bits()));
+            // The lanes end in the same state.
+            assert_eq!(a.s, b.s, "key {key}");
         }
     }
 

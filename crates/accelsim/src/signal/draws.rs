@@ -91,6 +91,48 @@ impl RandomSource {
         (white, slow)
     }
 
+    /// [`RandomSource::draw`] of the white noise into `eps`, the slow noise handed out
+    /// where it is kept rather than copied: the next `m` values of each axis as slices into
+    /// the last fill, where they lie in one, or into a block of zeros when no axis has
+    /// slow noise (the values `draw` would write); else written into `fallback` and
+    /// its slices returned. The same values as `draw`.
+    pub(crate) fn draw_views<'a>(
+        &'a mut self,
+        eps: [&mut [f64]; 3],
+        fallback: [&'a mut [f64]; 3],
+        lp: &mut [Vec<f64>; 3],
+        m: usize,
+    ) -> [&'a [f64]; 3] {
+        let [f0, f1, f2] = fallback;
+        let (f0, f1, f2) = (&mut f0[..m], &mut f1[..m], &mut f2[..m]);
+        self.draw_white(eps, lp, m);
+        let Some(slow) = self.slow.as_mut() else {
+            // `draw` leaves `sx` as it is without a slow-noise stage.
+            return [f0, f1, f2];
+        };
+        let none_buffered = slow.used == slow.values[0].len();
+        if none_buffered && m <= ZEROS.len() && slow.axes.iter().all(|a| !a.is_active()) {
+            // No axis has slow noise: the zeros a fill would write, each axis's position
+            // moved on as the fill would move it.
+            for a in slow.axes.iter_mut() {
+                a.skip(m);
+            }
+            let z = &ZEROS[..m];
+            return [z, z, z];
+        }
+        if none_buffered {
+            slow.refill();
+        }
+        if m <= slow.values[0].len() - slow.used {
+            let (a, b) = (slow.used, slow.used + m);
+            slow.used = b;
+            let v = &slow.values;
+            return [&v[0][a..b], &v[1][a..b], &v[2][a..b]];
+        }
+        slow.take([&mut *f0, &mut *f1, &mut *f2], m);
+        [f0, f1, f2]
+    }
+
     /// Normal draws per sample of each axis's low-pass filter (0: none).
     pub(crate) fn lp_draws(&self) -> [usize; 3] {
         self.lp_draws
@@ -107,6 +149,14 @@ impl RandomSource {
         lp: &mut [Vec<f64>; 3],
         m: usize,
     ) {
+        self.draw_white(eps, lp, m);
+        if let Some(slow) = self.slow.as_mut() {
+            slow.take(sx, m);
+        }
+    }
+
+    /// The white-noise part of [`RandomSource::draw`].
+    fn draw_white(&mut self, eps: [&mut [f64]; 3], lp: &mut [Vec<f64>; 3], m: usize) {
         for (i, (rng, buf)) in self.rngs.iter_mut().zip(eps).enumerate() {
             if !self.white[i] {
                 continue;
@@ -120,11 +170,11 @@ impl RandomSource {
                 }
             }
         }
-        if let Some(slow) = self.slow.as_mut() {
-            slow.take(sx, m);
-        }
     }
 }
+
+/// Zeros handed out by [`RandomSource::draw_views`] as the slow noise of a run without it.
+pub(crate) static ZEROS: [f64; 256] = [0.0; 256];
 
 /// Slow-noise values made per call of [`SlowAxis::fill_three`]: the fill's own piece
 /// ([`FILL_PIECE`], 4096), so that its per-piece work (each term's updates in the piece,
@@ -142,6 +192,16 @@ struct SlowAhead {
 }
 
 impl SlowAhead {
+    /// The next [`SLOW_AHEAD`] values of each axis into `values`, none handed out.
+    fn refill(&mut self) {
+        let [v0, v1, v2] = &mut self.values;
+        for v in [&mut *v0, &mut *v1, &mut *v2] {
+            v.resize(SLOW_AHEAD, 0.0);
+        }
+        SlowAxis::fill_three(&mut self.axes, [v0, v1, v2]);
+        self.used = 0;
+    }
+
     /// The next `m` values of each axis into `sx[i][..m]`.
     fn take(&mut self, mut sx: [&mut [f64]; 3], m: usize) {
         let mut done = 0;
@@ -154,12 +214,7 @@ impl SlowAhead {
                 return;
             }
             if self.used == self.values[0].len() {
-                let [v0, v1, v2] = &mut self.values;
-                for v in [&mut *v0, &mut *v1, &mut *v2] {
-                    v.resize(SLOW_AHEAD, 0.0);
-                }
-                SlowAxis::fill_three(&mut self.axes, [v0, v1, v2]);
-                self.used = 0;
+                self.refill();
             }
             let n = (m - done).min(self.values[0].len() - self.used);
             for (out, v) in [s0, s1, s2].into_iter().zip(&self.values) {

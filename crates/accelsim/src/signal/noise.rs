@@ -539,6 +539,12 @@ impl SlowAxis {
         !self.terms.is_empty()
     }
 
+    /// Moves an axis without slow noise on by `n` samples, as a fill of `n` zeros would.
+    pub(crate) fn skip(&mut self, n: usize) {
+        debug_assert!(!self.is_active(), "only an axis whose values are all zero");
+        self.index += n as u64;
+    }
+
     /// The step between the instants [`write_piece`] visits and the mask of the lone ones
     /// among them (`i & lone != 0`: only the first term is due): the shortest update
     /// interval (at most [`RESYNC`]) and the next one, less 1 (0 when the first is beyond

@@ -402,12 +402,19 @@ impl<S: Scenario> Simulator<S> {
         let mut start = self.next;
         for block in out[..n].chunks_mut(BLOCK) {
             let m = block.len();
-            let BlockBuffers { eps, sx, cond } = &mut bufs;
+            let BlockBuffers {
+                eps,
+                sx,
+                slow,
+                cond,
+            } = &mut bufs;
             let mut io = match &mut self.randoms {
                 Randoms::Inline(src) => {
                     let mut io = BlockIo::of(eps, sx, m);
-                    let (e, x) = io.parts();
-                    src.draw(e, x, &mut st.lowpass_eps, m);
+                    let (e, _) = io.parts();
+                    let [f0, f1, f2] = slow;
+                    let fallback = [&mut f0[..], &mut f1[..], &mut f2[..]];
+                    io.slow = Some(src.draw_views(e, fallback, &mut st.lowpass_eps, m));
                     st.block_conditions(&self.scenario, &k, cond, start, m);
                     st.block_model(&k, cond, &mut io, m);
                     io
@@ -419,7 +426,11 @@ impl<S: Scenario> Simulator<S> {
                     let modelled = a.modelled();
                     let fallback = BlockIo::of(eps, sx, m);
                     let (e, x) = a.take_views((fallback.eps, fallback.sx), &mut st.lowpass_eps, m);
-                    let mut io = BlockIo { eps: e, sx: x };
+                    let mut io = BlockIo {
+                        eps: e,
+                        sx: x,
+                        slow: None,
+                    };
                     if !modelled {
                         st.block_conditions(&self.scenario, &k, cond, start, m);
                         st.block_model(&k, cond, &mut io, m);
@@ -534,6 +545,8 @@ impl BlockConstants {
 struct BlockBuffers {
     /// Standard normal draws.
     eps: [[f64; BLOCK]; 3],
+    /// The slow noise where [`RandomSource::draw_views`] cannot hand it out in place.
+    slow: [[f64; BLOCK]; 3],
     /// Slow noise on input; the model output x on output (same axis, same sample).
     sx: [[f64; BLOCK]; 3],
     /// The block's true specific force and temperature.
@@ -544,6 +557,7 @@ impl Default for BlockBuffers {
     fn default() -> Self {
         BlockBuffers {
             eps: [[0.0; BLOCK]; 3],
+            slow: [[0.0; BLOCK]; 3],
             sx: [[0.0; BLOCK]; 3],
             cond: Conditions::default(),
         }
@@ -573,6 +587,9 @@ impl Default for Conditions {
 struct BlockIo<'a> {
     eps: [&'a mut [f64]; 3],
     sx: [&'a mut [f64]; 3],
+    /// The slow noise where it is not in `sx` on input (handed out where it is kept:
+    /// [`RandomSource::draw_views`]); `sx` then only receives the model output.
+    slow: Option<[&'a [f64]; 3]>,
 }
 
 impl<'a> BlockIo<'a> {
@@ -583,6 +600,7 @@ impl<'a> BlockIo<'a> {
         BlockIo {
             eps: [&mut e0[..m], &mut e1[..m], &mut e2[..m]],
             sx: [&mut s0[..m], &mut s1[..m], &mut s2[..m]],
+            slow: None,
         }
     }
 
@@ -621,52 +639,62 @@ fn general_axis(
     temp: &[f64],
     no_temperature: bool,
     coef: [f64; 3],
-    x: &mut [f64],
+    (slow, x): (Option<&[f64]>, &mut [f64]),
 ) {
     let [white, btc, stc] = coef;
-    if let Some(f) = force_part {
-        let s = p.scale[i];
-        let m = x.len();
-        let (eps, temp) = (&eps[..m], &temp[..m]);
-        if no_temperature {
-            for k in 0..m {
-                let w = x[k] + white * eps[k];
-                x[k] = (f + w) * s;
-            }
-        } else {
-            for k in 0..m {
-                let d_t = temp[k];
-                let w = x[k] + btc * d_t + white * eps[k];
-                x[k] = (f + w) * (s + stc * d_t);
-            }
-        }
-        return;
-    }
-    let (c0, c1, c2) = (p.coupling[(i, 0)], p.coupling[(i, 1)], p.coupling[(i, 2)]);
-    let (q, b, s) = (p.quadratic[i], p.b[i], p.scale[i]);
     let m = x.len();
-    let (f0, f1, f2, fi) = (
-        &force[0][..m],
-        &force[1][..m],
-        &force[2][..m],
-        &force[i][..m],
-    );
     let (eps, temp) = (&eps[..m], &temp[..m]);
-    if no_temperature {
-        for k in 0..m {
-            let w = x[k] + white * eps[k];
-            let cf = c0 * f0[k] + c1 * f1[k] + c2 * f2[k];
-            let u = fi[k] + cf + q * (fi[k] * fi[k]) + b + w;
-            x[k] = u * s;
+    // The loops, `$slow[k]` the sample's slow noise: `slow`'s, or `x`'s own on input.
+    macro_rules! loops {
+        ($slow:ident) => {{
+            if let Some(f) = force_part {
+                let s = p.scale[i];
+                if no_temperature {
+                    for k in 0..m {
+                        let w = $slow[k] + white * eps[k];
+                        x[k] = (f + w) * s;
+                    }
+                } else {
+                    for k in 0..m {
+                        let d_t = temp[k];
+                        let w = $slow[k] + btc * d_t + white * eps[k];
+                        x[k] = (f + w) * (s + stc * d_t);
+                    }
+                }
+                return;
+            }
+            let (c0, c1, c2) = (p.coupling[(i, 0)], p.coupling[(i, 1)], p.coupling[(i, 2)]);
+            let (q, b, s) = (p.quadratic[i], p.b[i], p.scale[i]);
+            let (f0, f1, f2, fi) = (
+                &force[0][..m],
+                &force[1][..m],
+                &force[2][..m],
+                &force[i][..m],
+            );
+            if no_temperature {
+                for k in 0..m {
+                    let w = $slow[k] + white * eps[k];
+                    let cf = c0 * f0[k] + c1 * f1[k] + c2 * f2[k];
+                    let u = fi[k] + cf + q * (fi[k] * fi[k]) + b + w;
+                    x[k] = u * s;
+                }
+            } else {
+                for k in 0..m {
+                    let d_t = temp[k];
+                    let w = $slow[k] + btc * d_t + white * eps[k];
+                    let cf = c0 * f0[k] + c1 * f1[k] + c2 * f2[k];
+                    let u = fi[k] + cf + q * (fi[k] * fi[k]) + b + w;
+                    x[k] = u * (s + stc * d_t);
+                }
+            }
+        }};
+    }
+    match slow {
+        Some(sl) => {
+            let sl = &sl[..m];
+            loops!(sl)
         }
-    } else {
-        for k in 0..m {
-            let d_t = temp[k];
-            let w = x[k] + btc * d_t + white * eps[k];
-            let cf = c0 * f0[k] + c1 * f1[k] + c2 * f2[k];
-            let u = fi[k] + cf + q * (fi[k] * fi[k]) + b + w;
-            x[k] = u * (s + stc * d_t);
-        }
+        None => loops!(x),
     }
 }
 
@@ -761,7 +789,7 @@ impl FullChain {
                     &b.temp[..m],
                     k.fixed_dt == Some(0.0),
                     [k.white[i], self.bias_tempco[i], self.scale_tempco[i]],
-                    &mut io.sx[i][..m],
+                    (io.slow.map(|s| s[i]), &mut io.sx[i][..m]),
                 );
             }
             return;
@@ -770,7 +798,8 @@ impl FullChain {
             let d_t = b.temp[j];
             let f = Vector3::new(b.force[0][j], b.force[1][j], b.force[2][j]);
             let offset = Vector3::from_fn(|i, _| {
-                io.sx[i][j] + self.bias_tempco[i] * d_t + k.white[i] * io.eps[i][j]
+                let slow = io.slow.map_or(io.sx[i][j], |s| s[i][j]);
+                slow + self.bias_tempco[i] * d_t + k.white[i] * io.eps[i][j]
             });
             let mut cc = k.c;
             cc.b += self.turn_on;
@@ -913,6 +942,7 @@ fn modelled_inputs<S: Scenario + Send + 'static>(
             let mut io = BlockIo {
                 eps: [&mut e0[r.clone()], &mut e1[r.clone()], &mut e2[r.clone()]],
                 sx: [&mut s0[r.clone()], &mut s1[r.clone()], &mut s2[r]],
+                slow: None,
             };
             let (e, x) = io.parts();
             src.draw(e, x, &mut st.lowpass_eps, b);

@@ -17,6 +17,7 @@ use std::sync::Mutex;
 
 use crate::signal::noise::{SlowAxis, FILL_PIECE};
 use crate::signal::normals::NormalStream;
+use crate::signal::sim::BLOCK;
 
 /// The streams themselves, drawn from in sample order.
 pub(crate) struct RandomSource {
@@ -173,8 +174,9 @@ impl RandomSource {
     }
 }
 
-/// Zeros handed out by [`RandomSource::draw_views`] as the slow noise of a run without it.
-pub(crate) static ZEROS: [f64; 256] = [0.0; 256];
+/// Zeros handed out by [`RandomSource::draw_views`] as the slow noise of a run without it:
+/// one engine block's worth.
+static ZEROS: [f64; BLOCK] = [0.0; BLOCK];
 
 /// Slow-noise values made per call of [`SlowAxis::fill_three`]: the fill's own piece
 /// ([`FILL_PIECE`], 4096), so that its per-piece work (each term's updates in the piece,

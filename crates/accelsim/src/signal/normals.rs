@@ -251,13 +251,9 @@ impl NormalStream {
         let mut z = key;
         let mut s = [[0u64; LANES]; 4];
         for l in 0..LANES {
-            for word in s.iter_mut() {
-                word[l] = splitmix64(&mut z);
-            }
-            if (0..4).all(|w| s[w][l] == 0) {
-                // Xoshiro's one forbidden state (never met: SplitMix64 would have to give
-                // four zeros in a row); any fixed non-zero word keeps the rule total.
-                s[0][l] = 1;
+            let lane = xoshiro_seed(&mut z);
+            for (word, w) in s.iter_mut().zip(lane) {
+                word[l] = w;
             }
         }
         NormalStream {
@@ -306,17 +302,9 @@ impl NormalStream {
     #[inline(always)]
     fn next_u64(&mut self, l: usize) -> u64 {
         let s = &mut self.s;
-        let out = s[0][l]
-            .wrapping_add(s[3][l])
-            .rotate_left(23)
-            .wrapping_add(s[0][l]);
-        let t = s[1][l] << 17;
-        s[2][l] ^= s[0][l];
-        s[3][l] ^= s[1][l];
-        s[1][l] ^= s[2][l];
-        s[0][l] ^= s[3][l];
-        s[2][l] ^= t;
-        s[3][l] = s[3][l].rotate_left(45);
+        let mut lane = [s[0][l], s[1][l], s[2][l], s[3][l]];
+        let out = xoshiro_step(&mut lane);
+        [s[0][l], s[1][l], s[2][l], s[3][l]] = lane;
         out
     }
 
@@ -473,16 +461,9 @@ impl ClassicNormals {
     /// The stream of `key` ([`crate::stream::stream`]'s generator).
     pub fn from_key(key: u64) -> ClassicNormals {
         let mut z = key;
-        let mut s = [0u64; 4];
-        for w in s.iter_mut() {
-            *w = splitmix64(&mut z);
+        ClassicNormals {
+            s: xoshiro_seed(&mut z),
         }
-        if s == [0; 4] {
-            // rand_xoshiro maps the one forbidden state to another seed; SplitMix64 never
-            // gives four zeros in a row, so this is never met.
-            s[0] = 1;
-        }
-        ClassicNormals { s }
     }
 
     /// The generator's next output.
@@ -542,6 +523,21 @@ impl ClassicNormals {
             }
         }
     }
+}
+
+/// A Xoshiro256++ state seeded from SplitMix64 at `z`: its next four outputs, as
+/// `rand_xoshiro`'s `seed_from_u64` seeds it (and each lane of a [`NormalStream`]).
+fn xoshiro_seed(z: &mut u64) -> [u64; 4] {
+    let mut s = [0u64; 4];
+    for w in s.iter_mut() {
+        *w = splitmix64(z);
+    }
+    if s == [0; 4] {
+        // Xoshiro's one forbidden state, never met: SplitMix64 would have to give four
+        // zeros in a row. Any fixed non-zero word keeps the rule total.
+        s[0] = 1;
+    }
+    s
 }
 
 /// One step of Xoshiro256++ (Blackman & Vigna) on the state `s`: its output.

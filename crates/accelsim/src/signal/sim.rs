@@ -384,7 +384,7 @@ impl<S: Scenario> Simulator<S> {
     }
 
     /// The full chain, a block of [`BLOCK`] samples at a time, structure-of-arrays: the
-    /// random draws and slow noise of the block first ([`RandomSource::draw`]), its
+    /// random draws and slow noise of the block first ([`RandomSource::draw_views`]), its
     /// temperature and true specific force ([`FullChain::block_conditions`]), then the model
     /// output per axis in a tight scalar loop over the block ([`FullChain::block_model`]),
     /// then the filter recursion, saturation and mask ([`FullChain::block_output`]: the
@@ -547,7 +547,8 @@ struct BlockBuffers {
     eps: [[f64; BLOCK]; 3],
     /// The slow noise where [`RandomSource::draw_views`] cannot hand it out in place.
     slow: [[f64; BLOCK]; 3],
-    /// Slow noise on input; the model output x on output (same axis, same sample).
+    /// The model output x; on input the slow noise where it comes in this buffer (taken
+    /// from a drawing thread's chunk that the block spans the end of).
     sx: [[f64; BLOCK]; 3],
     /// The block's true specific force and temperature.
     cond: Conditions,
@@ -642,64 +643,47 @@ fn general_axis(
     (slow, x): (Option<&[f64]>, &mut [f64]),
 ) {
     let [white, btc, stc] = coef;
+    let s = p.scale[i];
     let m = x.len();
     let (eps, temp) = (&eps[..m], &temp[..m]);
-    // The loops, `$slow[k]` the sample's slow noise: `slow`'s, or `x`'s own on input.
+    let (f0, f1, f2) = (&force[0][..m], &force[1][..m], &force[2][..m]);
+    // The loop, `$slow[k]` the sample's slow noise (`slow`'s, or `x`'s own on input) and
+    // `$fp` the force's part of its sum.
     macro_rules! loops {
-        ($slow:ident) => {{
-            if let Some(f) = force_part {
-                let s = p.scale[i];
-                if no_temperature {
-                    for k in 0..m {
-                        let w = $slow[k] + white * eps[k];
-                        x[k] = (f + w) * s;
-                    }
-                } else {
-                    for k in 0..m {
-                        let d_t = temp[k];
-                        let w = $slow[k] + btc * d_t + white * eps[k];
-                        x[k] = (f + w) * (s + stc * d_t);
-                    }
-                }
-                return;
-            }
-            let (c0, c1, c2) = (p.coupling[(i, 0)], p.coupling[(i, 1)], p.coupling[(i, 2)]);
-            let (q, b, s) = (p.quadratic[i], p.b[i], p.scale[i]);
-            let (f0, f1, f2, fi) = (
-                &force[0][..m],
-                &force[1][..m],
-                &force[2][..m],
-                &force[i][..m],
-            );
+        ($slow:ident, |$k:ident| $fp:expr) => {{
             if no_temperature {
-                for k in 0..m {
-                    let w = $slow[k] + white * eps[k];
-                    let cf = c0 * f0[k] + c1 * f1[k] + c2 * f2[k];
-                    let u = fi[k] + cf + q * (fi[k] * fi[k]) + b + w;
-                    x[k] = u * s;
+                for $k in 0..m {
+                    let w = $slow[$k] + white * eps[$k];
+                    x[$k] = ($fp + w) * s;
                 }
             } else {
-                for k in 0..m {
-                    let d_t = temp[k];
-                    let w = $slow[k] + btc * d_t + white * eps[k];
-                    let cf = c0 * f0[k] + c1 * f1[k] + c2 * f2[k];
-                    let u = fi[k] + cf + q * (fi[k] * fi[k]) + b + w;
-                    x[k] = u * (s + stc * d_t);
+                for $k in 0..m {
+                    let d_t = temp[$k];
+                    let w = $slow[$k] + btc * d_t + white * eps[$k];
+                    x[$k] = ($fp + w) * (s + stc * d_t);
                 }
             }
         }};
     }
-    match slow {
-        Some(sl) => {
+    let at = |k: usize| general_force_part(i, p, [f0[k], f1[k], f2[k]]);
+    match (slow, force_part) {
+        (Some(sl), Some(f)) => {
             let sl = &sl[..m];
-            loops!(sl)
+            loops!(sl, |k| f)
         }
-        None => loops!(x),
+        (Some(sl), None) => {
+            let sl = &sl[..m];
+            loops!(sl, |k| at(k))
+        }
+        (None, Some(f)) => loops!(x, |k| f),
+        (None, None) => loops!(x, |k| at(k)),
     }
 }
 
 /// The part of axis `i`'s general-form sum that depends on the force alone,
-/// (((f_i + Σ_j C_ij f_j) + n_i f_i²) + B_i), in [`general_axis`]'s order of operations.
+/// (((f_i + Σ_j C_ij f_j) + n_i f_i²) + B_i): the sum's first terms in
+/// [`Prepared::general_scaled`]'s order of operations (per sample in [`general_axis`], or
+/// once for a force that never changes).
 #[inline(always)]
 fn general_force_part(i: usize, p: &Prepared, f: [f64; 3]) -> f64 {
     let (c0, c1, c2) = (p.coupling[(i, 0)], p.coupling[(i, 1)], p.coupling[(i, 2)]);
@@ -1028,7 +1012,7 @@ pub enum AheadWork {
 }
 
 /// Samples per noise block in [`Simulator::fill`].
-const BLOCK: usize = 256;
+pub(crate) const BLOCK: usize = 256;
 // A drawing thread's chunks hold whole blocks, so a block is copied only when the caller's
 // buffers are not whole blocks.
 const _: () = assert!(crate::signal::draws::AHEAD_CHUNK % BLOCK == 0);

@@ -8,7 +8,9 @@
 //! the nearest to the code's own cost, and steadier than a median of long runs
 //! (`benches/engine.rs`, criterion). The ratios printed are the targets' measures: the full
 //! chain against every random number it draws, the default chain against its three
-//! normals. With `ABLATION` set (to anything, e.g. `ABLATION=1`) the full chain is also timed without each of its terms in
+//! normals. The draws' baseline scales the white normals into 3-axis samples, a pass the
+//! engine does not make (it scales them in the sensor equation); a second ratio, against
+//! the same draws bare, shows how much that pass flatters the first. With `ABLATION` set (to anything, e.g. `ABLATION=1`) the full chain is also timed without each of its terms in
 //! turn (slow noise, filter, temperature, saturation, turn-on bias, the counts stage): the
 //! difference from the full chain is what that term costs. `ONLY=text` runs just the cases
 //! whose name holds `text` (for a profiler). See docs/BENCHMARKS.md.
@@ -41,6 +43,10 @@ fn main() {
     let mut slow: [ClassicNormals; 3] =
         [0, 1, 2].map(|axis| ClassicNormals::from_key(key(0, 0, axis, Process::RandomWalk)));
     let mut slow_buf = vec![0.0f64; full_chain_slow_draws()];
+    // The same draws bare: the white normals unscaled, each axis into its own buffer.
+    let mut bare = WhiteDraws::new();
+    let mut bare_slow = slow.clone();
+    let mut bare_slow_buf = slow_buf.clone();
     let noise = full_chain_params().slow_noise[0];
     let axes = [0, 1, 2].map(|i| SlowAxis::new(&noise, 0, 0, i, 1.0 / RATE_HZ, 4e-4));
     let mut in_turn = axes.clone();
@@ -64,6 +70,18 @@ fn main() {
                     }
                 }
                 black_box(&slow_buf);
+            }),
+        ),
+        (
+            "baseline_rng_full_chain_bare_draws",
+            Box::new(|| {
+                black_box(bare.bare(CHUNK));
+                for rng in bare_slow.iter_mut() {
+                    for v in black_box(&mut bare_slow_buf[..]).iter_mut() {
+                        *v = rng.next_normal();
+                    }
+                }
+                black_box(&bare_slow_buf);
             }),
         ),
         (
@@ -193,6 +211,12 @@ fn main() {
         ratio("adxl335_still_1khz", "baseline_rng_3normals"),
     ) {
         println!("full chain / its draws {full:.2}; default chain / its 3 normals {default:.2}");
+    }
+    if let Some(bare) = ratio(
+        "adxl335_full_chain_1khz",
+        "baseline_rng_full_chain_bare_draws",
+    ) {
+        println!("full chain / its draws bare (unscaled, not interleaved) {bare:.2}");
     }
 }
 

@@ -131,6 +131,18 @@ impl WhiteDraws {
         }
     }
 
+    /// Each axis's `n` standard normals drawn into a buffer of its own, neither scaled nor
+    /// interleaved: the white draws as the engine makes them (it scales them in the sensor
+    /// equation).
+    #[inline(always)]
+    pub fn bare(&mut self, n: usize) -> &[Vec<f64>; 3] {
+        for (stream, scratch) in self.streams.iter_mut().zip(&mut self.scratch) {
+            scratch.resize(n, 0.0);
+            stream.fill(scratch);
+        }
+        &self.scratch
+    }
+
     /// Three scaled standard normals per sample: each axis's stream drawn into a buffer of
     /// its own, then scaled into `buf`.
     #[inline(always)]

@@ -335,6 +335,7 @@ fn parse_segment(
         kind: seg.get_ref().kind.get_ref().as_str(),
     };
     let seed = seed.wrapping_add(k as u64);
+    check_fields(&s)?;
     Ok(match s.kind {
         "still" => vec![still_segment(&s)?],
         "rotate" => vec![rotate_segment(&s)?],
@@ -350,6 +351,67 @@ fn parse_segment(
             ))
         }
     })
+}
+
+/// The fields each segment kind reads (besides `kind`).
+fn fields_of(kind: &str) -> Option<&'static [&'static str]> {
+    Some(match kind {
+        "still" => &["orientation", "duration"],
+        "rotate" => &["axis", "rate", "lever_arm", "duration"],
+        "sine" => &["axis", "amplitude", "frequency", "phase", "duration"],
+        "random" => &["axis", "psd", "tones", "duration"],
+        "six_position" => &["hold", "move"],
+        "tumble" => &["hold", "move", "poses"],
+        "trajectory" => &["file"],
+        _ => return None,
+    })
+}
+
+/// Refuses a field the segment's kind does not read (a field of another kind would
+/// otherwise be ignored without a word: `duration` on a trajectory, whose file sets its
+/// length; `orientation` on a rotation).
+fn check_fields(s: &SegCx) -> Result<(), ScenarioError> {
+    let Some(valid) = fields_of(s.kind) else {
+        return Ok(()); // an unknown kind is refused with the valid kinds
+    };
+    let r = s.raw();
+    let present: [(&str, Option<std::ops::Range<usize>>); 14] = [
+        ("orientation", r.orientation.as_ref().map(|v| v.span())),
+        ("duration", r.duration.as_ref().map(|v| v.span())),
+        ("axis", r.axis.as_ref().map(|v| v.span())),
+        ("rate", r.rate.as_ref().map(|v| v.span())),
+        ("lever_arm", r.lever_arm.as_ref().map(|v| v.span())),
+        ("amplitude", r.amplitude.as_ref().map(|v| v.span())),
+        ("frequency", r.frequency.as_ref().map(|v| v.span())),
+        ("phase", r.phase.as_ref().map(|v| v.span())),
+        ("psd", r.psd.as_ref().map(|v| v.span())),
+        ("tones", r.tones.as_ref().map(|v| v.span())),
+        ("hold", r.hold.as_ref().map(|v| v.span())),
+        ("move", r.move_.as_ref().map(|v| v.span())),
+        ("poses", r.poses.as_ref().map(|v| v.span())),
+        ("file", r.file.as_ref().map(|v| v.span())),
+    ];
+    for (name, span) in present {
+        if let Some(span) = span {
+            if !valid.contains(&name) {
+                let why = match (s.kind, name) {
+                    ("trajectory", "duration") => "; the trajectory file sets the length",
+                    ("six_position" | "tumble", "duration") => "; `hold` and `move` set the length",
+                    _ => "",
+                };
+                return Err(s.cx.err(
+                    span,
+                    &s.f(name),
+                    format!(
+                        "a `{}` segment has no `{name}` (its fields: {}){why}",
+                        s.kind,
+                        valid.join(", ")
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// `kind = "still"`: an optional orientation held for the duration.
@@ -853,6 +915,55 @@ move = "1 s"
         assert_eq!(e.line, 3);
         let e = parse_scenario("[[segment]]\nkind = \"sine\"\naxis = [0, 0, 0]\namplitude = \"1 g\"\nfrequency = \"1 Hz\"\nduration = \"1 s\"\n", "s.toml", G).unwrap_err();
         assert_eq!(e.line, 3);
+    }
+
+    #[test]
+    fn a_field_of_another_kind_is_refused_with_its_line() {
+        // Each a field the segment's kind would ignore: the line of that field, its name,
+        // and the kind's own fields in the message.
+        let cases = [
+            (
+                "[[segment]]\nkind = \"trajectory\"\nfile = \"t.csv\"\nduration = \"5 s\"\n",
+                4,
+                "segment[1].duration",
+                "the trajectory file sets the length",
+            ),
+            (
+                "[[segment]]\nkind = \"still\"\nduration = \"1 s\"\n[[segment]]\nkind = \"rotate\"\naxis = [0, 0, 1]\nrate = \"10 deg/s\"\norientation = [0, 90, 0]\nduration = \"1 s\"\n",
+                8,
+                "segment[2].orientation",
+                "axis, rate, lever_arm, duration",
+            ),
+            (
+                "[[segment]]\nkind = \"still\"\namplitude = \"1 g\"\nduration = \"1 s\"\n",
+                3,
+                "segment[1].amplitude",
+                "orientation, duration",
+            ),
+            (
+                "[[segment]]\nkind = \"six_position\"\nhold = \"1 s\"\nduration = \"1 s\"\n",
+                4,
+                "segment[1].duration",
+                "`hold` and `move` set the length",
+            ),
+        ];
+        for (text, line, field, says) in cases {
+            let e = parse_scenario(text, "s.toml", G).unwrap_err();
+            assert_eq!((e.line, e.field.as_str()), (line, field), "{text}");
+            assert!(e.message.contains(says), "{}", e.message);
+        }
+        // docs/SCENARIOS.md's example, every kind with every field, passes (all but its
+        // trajectory, whose CSV it does not ship).
+        let doc = std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../docs/SCENARIOS.md"
+        ))
+        .unwrap();
+        let block = doc.split("```toml\n").nth(1).unwrap();
+        let block = block.split("```").next().unwrap();
+        let cut = block.find("[[segment]]\nkind = \"trajectory\"").unwrap();
+        let m = parse_scenario(&block[..cut], "SCENARIOS.md", G);
+        assert!(m.is_ok(), "{:?}", m.err());
     }
 
     #[test]

@@ -125,7 +125,37 @@ const CASES: &[Case] = &[
         file: "negative-noise-density.toml",
         at: At::Text("\"-150 µg/√Hz\""),
         field: "sensor.noise_density",
-        words: &["must not be negative", "≥ 0"],
+        words: &["-150 ug/rtHz", "beyond the valid range", "0 … 1e6 ug/rtHz"],
+    },
+    Case {
+        file: "huge-noise-density.toml",
+        at: At::Text("\"1e300 µg/√Hz\""),
+        field: "sensor.noise_density",
+        words: &["1e300 ug/rtHz", "beyond the valid range", "(1 g/rtHz)"],
+    },
+    Case {
+        file: "cross-axis-beyond-100-percent.toml",
+        at: At::Text("\"±1000 %\""),
+        field: "sensor.cross_axis",
+        words: &["-1000 %", "beyond the valid range", "−100 … 100 %"],
+    },
+    Case {
+        file: "alignment-beyond-45-degrees.toml",
+        at: At::Text("\"±400 deg\""),
+        field: "sensor.interaxis_alignment",
+        words: &["beyond the valid range", "−45 … 45 deg"],
+    },
+    Case {
+        file: "nonlinearity-beyond-full-scale.toml",
+        at: At::Text("\"±300 %FS\""),
+        field: "sensor.nonlinearity",
+        words: &["-300 %FS", "beyond the valid range", "−100 … 100 %FS"],
+    },
+    Case {
+        file: "temperature-below-absolute-zero.toml",
+        at: At::Text("{ min = \"-400 degC\""),
+        field: "environment.operating_temperature",
+        words: &["-400 degC", "beyond the valid range", "absolute zero"],
     },
     Case {
         file: "zero-range.toml",

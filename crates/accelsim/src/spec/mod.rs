@@ -960,6 +960,15 @@ impl Ctx<'_> {
                     .into_iter()
                     .find(|x| *x <= 0.0)
                     .map(|x| format!("must be positive (got {x} in SI units); valid: > 0")),
+                Check::Within {
+                    lo,
+                    hi,
+                    show,
+                    valid,
+                } => values
+                    .into_iter()
+                    .find(|x| !(lo..=hi).contains(x))
+                    .map(|x| format!("{} is beyond the valid range {valid}", show(x))),
             };
             if let Some(msg) = bad {
                 return Err(self.err(v.span(), field, msg));
@@ -980,7 +989,68 @@ enum Check {
     Any,
     NonNegative,
     Positive,
+    /// Every value (min, typ, max) within `lo … hi` (SI): past them a figure means no
+    /// sensor (a unit or sign mistake). `show` writes an SI value in the field's usual unit;
+    /// `valid` states the range in it.
+    Within {
+        lo: f64,
+        hi: f64,
+        show: fn(f64) -> String,
+        valid: &'static str,
+    },
 }
+
+/// `x` to 6 significant digits, as a person writes it: `-150`, not `-149.99999999999997`
+/// (a value converted to SI and back); `1e300` in exponent form.
+fn sig(x: f64) -> String {
+    let r: f64 = format!("{x:.5e}").parse().unwrap_or(x);
+    if r == 0.0 || (1e-4..1e9).contains(&r.abs()) {
+        format!("{r}")
+    } else {
+        format!("{r:e}")
+    }
+}
+
+/// |cross-axis sensitivity| ≤ 100 %: more, and the other axes would outweigh the axis's own.
+const CROSS_AXIS: Check = Check::Within {
+    lo: -1.0,
+    hi: 1.0,
+    show: |x| format!("{} %", sig(x * 100.0)),
+    valid: "−100 … 100 %",
+};
+
+/// |alignment error| ≤ 45°: past it the axis is nearer another axis than its own.
+const ALIGNMENT: Check = Check::Within {
+    lo: -std::f64::consts::FRAC_PI_4,
+    hi: std::f64::consts::FRAC_PI_4,
+    show: |x| format!("{} deg", sig(x.to_degrees())),
+    valid: "−45 … 45 deg",
+};
+
+/// |nonlinearity| ≤ 100 % of full scale.
+const NONLINEARITY: Check = Check::Within {
+    lo: -1.0,
+    hi: 1.0,
+    show: |x| format!("{} %FS", sig(x * 100.0)),
+    valid: "−100 … 100 %FS",
+};
+
+/// A temperature from absolute zero to 1000 °C.
+const TEMPERATURE: Check = Check::Within {
+    lo: -273.15,
+    hi: 1000.0,
+    show: |x| format!("{} degC", sig(x)),
+    valid: "−273.15 (absolute zero) … 1000 degC",
+};
+
+/// A noise density from 0 to 1 g/√Hz (the noisiest parts in the catalog have
+/// 0.0004 g/√Hz).
+const NOISE_DENSITY: Check = Check::Within {
+    lo: 0.0,
+    hi: 9.80665,
+    show: |x| format!("{} ug/rtHz", sig(x / 9.80665e-6)),
+    valid: "0 … 1e6 ug/rtHz (1 g/rtHz)",
+};
 
 /// 1-based line and column (in characters) of byte `offset` in `text`.
 pub fn line_col(text: &str, offset: usize) -> (usize, usize) {
@@ -1268,7 +1338,7 @@ fn sensor_table(ctx: &Ctx, sensor: &Spanned<RawSensor>, out: &mut Spec) -> Resul
         ss,
         "sensor.noise_density",
         Dimension::NoiseDensity,
-        Check::NonNegative,
+        NOISE_DENSITY,
         "noise_density = \"150 ug/rtHz\"",
     )?;
     for (name, v, figs) in [
@@ -1301,21 +1371,21 @@ fn sensor_table(ctx: &Ctx, sensor: &Spanned<RawSensor>, out: &mut Spec) -> Resul
         &s.nonlinearity,
         "sensor.nonlinearity",
         D::FullScaleRatio,
-        Any,
+        NONLINEARITY,
     )?;
     out.package_alignment_rad = opt(
         &s.package_alignment,
         "sensor.package_alignment",
         D::Angle,
-        Any,
+        ALIGNMENT,
     )?;
     out.interaxis_alignment_rad = opt(
         &s.interaxis_alignment,
         "sensor.interaxis_alignment",
         D::Angle,
-        Any,
+        ALIGNMENT,
     )?;
-    out.cross_axis = opt(&s.cross_axis, "sensor.cross_axis", D::Ratio, Any)?;
+    out.cross_axis = opt(&s.cross_axis, "sensor.cross_axis", D::Ratio, CROSS_AXIS)?;
     out.bandwidth_hz = opt(&s.bandwidth, "sensor.bandwidth", D::Frequency, Positive)?;
     out.resonant_frequency_hz = opt(
         &s.resonant_frequency,
@@ -1427,7 +1497,7 @@ fn environment_table(
             &env.reference_temperature,
             "environment.reference_temperature",
             t,
-            Check::Any,
+            TEMPERATURE,
         )?
         .and_then(|f| f.nominal())
         .unwrap_or(25.0);
@@ -1435,7 +1505,7 @@ fn environment_table(
         &env.operating_temperature,
         "environment.operating_temperature",
         t,
-        Check::Any,
+        TEMPERATURE,
     )?;
     Ok(())
 }

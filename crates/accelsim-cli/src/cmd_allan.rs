@@ -12,7 +12,8 @@ use crate::args::quantity;
 
 /// Allan deviation of a recorded (or simulated) acceleration file, with a noise fit.
 ///
-/// Reads our CSV (t_s,ax_g,… or _mps2), our NPY (columns 0,1,…), or a plain CSV with
+/// Reads our CSV (t_s,ax_g,… or _mps2), our NPY (four columns: time, x, y, z; NPY stores
+/// no unit, so give --units as simulate wrote it), other NPY (columns 0,1,…), or a plain CSV with
 /// optional `key,value` metadata lines (e.g. `Fs,100`) before a header such as
 /// ax,ay,az,gx,gy,gz. Prints the overlapping ADEV at each τ (octaves τ = m/f_s,
 /// m = 1, 2, 4, … up to T/2 by default) with χ² confidence intervals, and fits
@@ -20,7 +21,7 @@ use crate::args::quantity;
 /// it), bias-instability floor F = 0.6643·B, acceleration random walk K (with a low-pass's
 /// tail c₃/τ² beside them where the short τ show one).
 ///
-/// Example: accelsim allan mpu6050-static-100hz.csv --column az --counts-per-g 16384
+/// Example: accelsim allan examples/recordings/mpu6050-still-100hz-60s.csv --column az --counts-per-g 16384
 /// --plot adev.png
 #[derive(clap::Args)]
 pub struct Args {

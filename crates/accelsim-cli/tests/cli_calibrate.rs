@@ -429,7 +429,8 @@ fn npy_read_again_for_each_pass_gives_the_same_bytes() {
             "0",
         ],
         vec!["../t.npy", "--column", "1,2,3", "--rate", "200Hz"],
-        vec!["../t.npy", "--column", "1,2,3", "--units", "g"],
+        // No unit (a four-column NPY is timed by its column 0, but carries no unit).
+        vec!["../t.npy", "--column", "1,2,3"],
         vec![
             "../t.npy", "--column", "1,2,3", "--units", "g", "--rate", "200Hz", "--window", "1000s",
         ],

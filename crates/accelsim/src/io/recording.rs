@@ -6,8 +6,10 @@
 //!   per sample. The unit comes from the column name; the rate from `t_s`.
 //! * **our NPY**: a float64 2-D array (format 1.0–3.0, C order, `<f8`), columns
 //!   time then axes. NPY stores no names or units: columns are selected by number `0`,
-//!   `1`, …; give the unit and either the rate or the time column `0`. The channels of a
-//!   four-column file (accelsim's time, x, y, z) are labelled `ax`, `ay`, `az`.
+//!   `1`, …; give the unit and either the rate or the time column `0`. A four-column file
+//!   is taken as accelsim's own (time, x, y, z): by default its channels are columns 1, 2,
+//!   3, labelled `ax`, `ay`, `az`, and its rate comes from column 0 (the unit must still be
+//!   given).
 //! * **plain CSV** with optional `key,value` metadata lines before the header, e.g.
 //!
 //!   ```text
@@ -536,6 +538,12 @@ fn is_accel_name(s: &str) -> bool {
 
 const RATE_KEYS: [&str; 5] = ["fs", "rate", "rate_hz", "sample rate", "sampling rate"];
 
+/// Whether the columns are an NPY file's four, named by number: accelsim's own layout
+/// (`simulate --format npy`: t_s, then x, y, z).
+fn is_ours(columns: &[String]) -> bool {
+    columns.len() == 4 && columns.iter().enumerate().all(|(i, c)| *c == i.to_string())
+}
+
 /// The columns `read` will parse: the selected ones, and the time column if any.
 fn wanted(
     columns: &[String],
@@ -553,7 +561,12 @@ fn wanted(
             })
     };
     let mut idx = Vec::new();
-    if opts.columns.is_empty() {
+    // Four NPY columns (named by number) are taken as accelsim's own layout, time then x,
+    // y, z: by default the three axes, timed by column 0.
+    let ours = is_ours(columns);
+    if opts.columns.is_empty() && ours {
+        idx.extend([1, 2, 3]);
+    } else if opts.columns.is_empty() {
         idx.extend((0..columns.len()).filter(|&i| is_accel_name(&columns[i])));
         if idx.is_empty() {
             return Err(RecordingError::NoDefaultColumn {
@@ -568,6 +581,7 @@ fn wanted(
     }
     let time = match &opts.rate {
         RateSpec::TimeColumn(t) => Some(find(t)?),
+        RateSpec::Auto if ours => Some(0),
         RateSpec::Auto => columns.iter().position(|c| c == "t_s"),
         RateSpec::Hz(_) => None,
     };
@@ -1247,6 +1261,8 @@ fn rate_of(t: &Table, opts: &ReadOptions, path: &str) -> Result<(f64, String), R
                 }
             } else if let Some(c) = t.columns.iter().position(|x| x == "t_s") {
                 rate_from_time(t, c, path)?
+            } else if is_ours(&t.columns) {
+                rate_from_time(t, 0, path)?
             } else {
                 return Err(RecordingError::NoRate {
                     path: path.to_string(),
@@ -1948,6 +1964,37 @@ mod tests {
         let junk = "\u{1}x\u{7f}y,".repeat(2000);
         let e = read_text(&format!("{junk}\n")).unwrap_err().to_string();
         assert!(e.len() < 1000, "{} bytes: {e}", e.len());
+    }
+
+    #[test]
+    fn our_four_column_npy_reads_its_three_axes_by_default() {
+        // simulate's layout: t_s, x, y, z, at 50 Hz; only the unit has to be given.
+        let rows = 100usize;
+        let mut b = Vec::new();
+        crate::io::output::write_npy_header(&mut b, rows as u64, 4).unwrap();
+        for r in 0..rows {
+            for v in [r as f64 / 50.0, 1.0, 2.0, r as f64] {
+                b.extend_from_slice(&v.to_le_bytes());
+            }
+        }
+        let opts = ReadOptions {
+            unit: ColumnUnit::Mps2,
+            ..ReadOptions::default()
+        };
+        let rec = read_bytes(&b, "x.npy", &opts).unwrap();
+        assert_eq!((rec.rate_hz, rec.rate_source.as_str()), (50.0, "column 0"));
+        let names: Vec<&str> = rec.channels.iter().map(|c| c.name.as_str()).collect();
+        assert_eq!(names, ["ax", "ay", "az"]);
+        assert_eq!(rec.channels[2].samples_mps2[7], 7.0);
+        // Without the unit, the error says what to give.
+        let e = read_bytes(&b, "x.npy", &ReadOptions::default()).unwrap_err();
+        assert!(matches!(e, RecordingError::Unit { .. }), "{e}");
+        // Three columns are not taken as ours: no default column.
+        let mut c = Vec::new();
+        crate::io::output::write_npy_header(&mut c, rows as u64, 3).unwrap();
+        c.extend(std::iter::repeat_n(0u8, rows * 3 * 8));
+        let e = read_bytes(&c, "y.npy", &opts).unwrap_err();
+        assert!(matches!(e, RecordingError::NoDefaultColumn { .. }), "{e}");
     }
 
     #[test]

@@ -83,6 +83,17 @@ pub fn run(a: Args) -> Result<()> {
         )
     };
     let samples = rec.len();
+    // The fit's bootstrap is the long part of a large --replicates: say so before it starts.
+    let boot = accelsim::analysis::allan::bootstrap_samples(samples, a.replicates) as f64
+        * rec.channels.len() as f64;
+    let boot_s = crate::limits::estimate_seconds(boot, crate::limits::cores());
+    if boot_s > 10.0 {
+        eprintln!(
+            "note: the fit's bootstrap simulates about {boot:.1e} samples, about {} here; lower --replicates (now {}) to shorten it",
+            crate::limits::human_time(boot_s),
+            a.replicates
+        );
+    }
     let mut columns = Vec::new();
     // Each column is handed over, so its cumulative sum is computed in its own buffer.
     for ch in std::mem::take(&mut rec.channels) {

@@ -817,6 +817,18 @@ const BOOTSTRAP_BUDGET: usize = 1 << 30;
 /// Fewest replicates when the budget would allow fewer.
 const MIN_REPLICATES: usize = 10;
 
+/// The most samples [`fit_noise_with`]'s bootstrap simulates for a column of `samples`
+/// samples with `replicates` asked for: replicates × samples, capped near 2³⁰ (never
+/// fewer than 10 replicates). What a caller can quote before a long fit.
+pub fn bootstrap_samples(samples: usize, replicates: usize) -> usize {
+    if replicates == 0 || samples == 0 {
+        return 0;
+    }
+    replicates
+        .min((BOOTSTRAP_BUDGET / samples).max(MIN_REPLICATES))
+        .saturating_mul(samples)
+}
+
 /// Options of [`fit_noise_with`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FitOptions {
@@ -1609,6 +1621,18 @@ pub fn chi2_quantile(p: f64, df: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_bootstrap_work_quoted_is_capped_as_the_fit_caps_it() {
+        // As asked for below the budget; at the budget past it; never below 10 replicates.
+        assert_eq!(bootstrap_samples(60_000, 40), 40 * 60_000);
+        assert_eq!(
+            bootstrap_samples(60_000, 100_000_000),
+            (BOOTSTRAP_BUDGET / 60_000) * 60_000
+        );
+        assert_eq!(bootstrap_samples(1 << 31, 40), 10 << 31);
+        assert_eq!(bootstrap_samples(60_000, 0), 0);
+    }
 
     #[test]
     fn the_low_pass_tail_is_fitted_beside_the_noise() {

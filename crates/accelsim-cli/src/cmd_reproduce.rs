@@ -75,7 +75,7 @@ pub fn run(a: Args) -> Result<()> {
     if a.json {
         outln!("{}", serde_json::to_string_pretty(&r)?);
     } else {
-        print_report(&r, &spec.datasheet);
+        print_report(&r, &spec);
     }
     if !a.no_plots {
         std::fs::create_dir_all(&a.out)
@@ -137,7 +137,10 @@ fn print_steps(p: &Params) {
     }
 }
 
-fn print_report(r: &Reproduction, datasheet: &str) {
+fn print_report(r: &Reproduction, spec: &accelsim::spec::Spec) {
+    let datasheet = &spec.datasheet;
+    let name = &spec.name;
+    let paper_part = name.eq_ignore_ascii_case("ADXL335");
     outln!("accelsim reproduce — S. Gurynenko, mathematical and simulation model of an accelerometer (ADXL335)");
     outln!("spec: {datasheet}\n");
     outln!("1. Coefficients, paper convention (the paper's own rules):");
@@ -188,6 +191,9 @@ fn print_report(r: &Reproduction, datasheet: &str) {
     }
 
     outln!("\n5. Experiment: Arduino UNO (10 bit, V_ref = 5 V) raw counts 328, 327, 406, equation (4) with V_sup = 3 V.");
+    if !paper_part {
+        outln!("   (The counts and the sensitivities of eq. (4) are the paper's, read from an ADXL335; \"our model\" is the {name}.)");
+    }
     for (t, table) in r.tables.iter().enumerate() {
         outln!(
             "\n   Table {} — Sensitivity = {:.2} V/g{}",
@@ -233,7 +239,19 @@ fn print_report(r: &Reproduction, datasheet: &str) {
         "   our envelope: every datasheet error at its bound (all −, all +), datasheet convention."
     );
 
-    outln!("\n6. The same counts decoded with the ADXL335's ratiometric model (V0 = Vs/2, S = 300 mV/g · Vs/3 V):");
+    // The part's own figures: its typical sensitivity at its reference supply.
+    let s_mv_per_g = spec.sensitivity[0]
+        .nominal()
+        .map_or(f64::NAN, |s| s * STANDARD_GRAVITY_MPS2 * 1e3);
+    let vref = spec
+        .analog
+        .as_ref()
+        .map_or(f64::NAN, |a| a.reference_supply_v);
+    outln!(
+        "\n6. The same counts decoded with the {name}'s ratiometric model (V0 = Vs/2, S = {} mV/g · Vs/{} V):",
+        trim(s_mv_per_g),
+        trim(vref)
+    );
     for d in &r.ratiometric {
         outln!(
             "   Vs = {:.1} V: X = {:>7.3} g, Y = {:>7.3} g, Z = {:>6.3} g, |a| = {:.3} g",
@@ -244,5 +262,14 @@ fn print_report(r: &Reproduction, datasheet: &str) {
             d.norm_g
         );
     }
-    outln!("   (see docs/PAPER-REPRODUCTION.md: at 3.3 V supply the readings are a ~1 g vector, as a still sensor must give.)");
+    // Said only where it holds: a still sensor reads 1 g (to 5 %) at one of the supplies.
+    match r.ratiometric.iter().find(|d| (d.norm_g - 1.0).abs() <= 0.05) {
+        Some(d) => outln!(
+            "   (see docs/PAPER-REPRODUCTION.md: at {:.1} V supply the readings are a ~1 g vector, as a still sensor must give.)",
+            d.supply_v
+        ),
+        None => outln!(
+            "   (At neither supply are the readings a 1 g vector, as a still sensor's must be: the counts were not read from a {name}.)"
+        ),
+    }
 }

@@ -1397,6 +1397,29 @@ fn reproduce_no_plots_writes_nothing() {
 }
 
 #[test]
+fn reproduce_with_another_part_labels_it_and_claims_only_what_holds() {
+    // The paper's part: its 300 mV/g, and the 1 g vector at 3.3 V.
+    let out = ok(&["reproduce", "--no-plots", "--duration", "1s"]);
+    assert!(out.contains("the ADXL335's ratiometric model (V0 = Vs/2, S = 300 mV/g · Vs/3 V)"));
+    assert!(out.contains("at 3.3 V supply the readings are a ~1 g vector"));
+    assert!(!out.contains("were read from an ADXL335"));
+    // Another: its own name and sensitivity; the ADXL335's counts give it no 1 g vector.
+    let out = ok(&[
+        "reproduce",
+        "--part",
+        "LIS344ALH",
+        "--no-plots",
+        "--duration",
+        "1s",
+    ]);
+    assert!(out.contains("the LIS344ALH's ratiometric model (V0 = Vs/2, S = 660 mV/g · Vs/3.3 V)"));
+    assert!(out.contains("read from an ADXL335; \"our model\" is the LIS344ALH"));
+    assert!(out.contains("the counts were not read from a LIS344ALH"));
+    assert!(!out.contains("ADXL335's ratiometric"));
+    assert!(!out.contains("~1 g vector"));
+}
+
+#[test]
 fn reproduce_bad_rate_fails() {
     let dir = tempfile::tempdir().unwrap();
     let o = run_in(

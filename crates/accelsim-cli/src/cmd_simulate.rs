@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use accelsim::io::output::{AccelUnit, Format, SampleWriter, WRITE_BUFFER};
 use accelsim::model::decode::Adc;
 use accelsim::model::equations::ModelForm;
-use accelsim::model::params::{derive, Convention};
+use accelsim::model::params::{derive, trim, Convention};
 use accelsim::model::part::{Part, Tolerance};
 use accelsim::signal::chain::{
     OutputStage, Stage, Temperature, MAX_TEMPERATURE_C, MIN_TEMPERATURE_C,
@@ -299,6 +299,11 @@ pub fn run(a: Args) -> Result<()> {
     apply_overrides(&a, &mut params)?;
     let part = Part::new(&params, which);
     let chain = chain_of(&a);
+    if let (Some(m), true) = (&motion, chain.filter) {
+        if let Some(n) = held_motion_note(m.highest_frequency_hz(), rate, &part, &params) {
+            eprintln!("note: {n}");
+        }
+    }
     let config = SimConfig {
         rate_hz: rate,
         duration_s: duration,
@@ -336,6 +341,66 @@ pub fn run(a: Args) -> Result<()> {
             temperature,
         ),
     }
+}
+
+/// What the output filter makes of motion near the sample rate: it is driven by the force
+/// held over each sample interval (docs/MODEL.md, "Filter"), so a motion at `f_hz` with fewer
+/// than 10 samples per period comes out with a misstated amplitude and phase. For a
+/// one-pole filter (time constant τ) the held response, b/(1 − a·e^(−iωh)) with
+/// a = e^(−h/τ) and b = 1 − a, is set against the analog output's 1/(1 + iωτ) and the rate
+/// that brings the amplitude within 1 % is named; for other filters, the rule of thumb.
+fn held_motion_note(
+    f_hz: f64,
+    rate_hz: f64,
+    part: &Part,
+    p: &accelsim::model::params::Params,
+) -> Option<String> {
+    if !(f_hz > 0.0 && rate_hz < 10.0 * f_hz) {
+        return None;
+    }
+    let one_pole = p.filter_order == 1 && p.anti_alias.is_none();
+    let tau = part
+        .filter_tau_s
+        .iter()
+        .flatten()
+        .copied()
+        .fold(f64::INFINITY, f64::min);
+    let head = format!(
+        "the motion reaches {} Hz, {:.1} samples per period at {} Hz; the output filter is driven by it held over each sample interval",
+        trim(f_hz),
+        rate_hz / f_hz,
+        trim(rate_hz)
+    );
+    if !(one_pole && tau.is_finite() && tau > 0.0) {
+        return Some(format!(
+            "{head}, so its response to it is off; use --rate ≥ {} Hz (10 samples per period) or more",
+            trim(10.0 * f_hz)
+        ));
+    }
+    // (amplitude ratio − 1, phase difference in degrees) of the held response at rate r.
+    let off = |r: f64| {
+        let (h, w) = (1.0 / r, std::f64::consts::TAU * f_hz);
+        let a = (-h / tau).exp();
+        let (c, s) = ((w * h).cos(), (w * h).sin());
+        // b / (1 − a·(c − i s)) = b / ((1 − a c) + i a s)
+        let (re, im) = (1.0 - a * c, a * s);
+        let held = ((1.0 - a) / re.hypot(im), -im.atan2(re));
+        let analog = (1.0 / (w * tau).hypot(1.0), -(w * tau).atan());
+        (held.0 / analog.0 - 1.0, (held.1 - analog.1).to_degrees())
+    };
+    let (amp, phase) = off(rate_hz);
+    let mut r = rate_hz;
+    while off(r).0.abs() > 0.01 && r < 1e4 * rate_hz {
+        r *= 2.0;
+    }
+    Some(format!(
+        "{head}: at {} Hz its response is {:+.1} % in amplitude and {:+.1}° in phase off the analog output's (time constant {:.3} ms); at --rate {} Hz the amplitude is within 1 %",
+        trim(f_hz),
+        100.0 * amp,
+        phase,
+        tau * 1e3,
+        trim(r)
+    ))
 }
 
 /// The chain switches of --ideal and the --no-… options.

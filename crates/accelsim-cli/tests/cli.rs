@@ -1397,6 +1397,50 @@ fn reproduce_no_plots_writes_nothing() {
 }
 
 #[test]
+fn motion_near_the_sample_rate_gets_a_note_on_the_filter() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("sine.toml"),
+        "[[segment]]\nkind = \"sine\"\naxis = [0, 0, 1]\namplitude = \"0.5 g\"\nfrequency = \"40 Hz\"\nduration = \"1 s\"\n",
+    )
+    .unwrap();
+    let at = |rate: &str| {
+        let o = run_in(
+            dir.path(),
+            &[
+                "simulate",
+                "ADXL335",
+                "--scenario",
+                "sine.toml",
+                "--rate",
+                rate,
+                "-o",
+                "out.csv",
+            ],
+        );
+        assert!(o.status.success(), "{}", stderr(&o));
+        stderr(&o)
+    };
+    // 2.5 samples per period: the held response's +18.4 % (the engine's, checked in the
+    // library's tests), and the rate that brings it within 1 %.
+    let e = at("100Hz");
+    assert!(
+        e.contains("the motion reaches 40 Hz, 2.5 samples per period"),
+        "{e}"
+    );
+    assert!(e.contains("+18.4 % in amplitude"), "{e}");
+    assert!(
+        e.contains("at --rate 800 Hz the amplitude is within 1 %"),
+        "{e}"
+    );
+    // 25 samples per period: no note.
+    assert!(!at("1kHz").contains("the motion reaches"));
+    // A still sensor: none either.
+    let o = run_in(dir.path(), &["simulate", "ADXL335", "-o", "still.csv"]);
+    assert!(!stderr(&o).contains("the motion reaches"));
+}
+
+#[test]
 fn reproduce_with_another_part_labels_it_and_claims_only_what_holds() {
     // The paper's part: its 300 mV/g, and the 1 g vector at 3.3 V.
     let out = ok(&["reproduce", "--no-plots", "--duration", "1s"]);

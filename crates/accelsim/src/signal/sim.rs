@@ -1100,6 +1100,69 @@ mod tests {
     }
 
     #[test]
+    fn the_filter_answers_motion_as_the_held_force_would() {
+        // docs/MODEL.md, "Filter": the one-pole filter is driven by the force held over
+        // each sample interval, ending at the sample (z_j = a·z_{j−1} + (1 − a)·x_j). A
+        // 40 Hz sine along z through the ADXL335's RC (τ = 3.2 ms), typical part, no noise:
+        // its steady amplitude is A·|b/(1 − a·e^(−iωh))| (what `simulate`'s note quotes),
+        // +18 % off the analog output's A/|1 + iωτ| at 100 Hz, +0.26 % at 1 kHz.
+        use crate::world::motion::{Motion, Segment};
+        let p = derive(
+            &crate::spec::catalog::get("adxl335").unwrap().unwrap(),
+            Convention::Datasheet,
+        );
+        let part = Part::new(&p, Instance::Typical);
+        let tau = part.filter_tau_s[2].expect("an RC filter on z");
+        let (amp, f) = (0.5 * 9.80665, 40.0);
+        let sine = Segment::Sine {
+            axis: nalgebra::Unit::new_normalize(nalgebra::Vector3::z()),
+            amplitude_mps2: amp,
+            frequency_hz: f,
+            phase_rad: 0.0,
+            duration_s: 4.0,
+        };
+        for (rate, off_range) in [(100.0, 0.15..0.2), (1000.0, 0.001..0.005)] {
+            let motion = Motion::new(vec![sine.clone()], 9.81).unwrap();
+            let cfg = SimConfig {
+                rate_hz: rate,
+                duration_s: 4.0,
+                noise: false,
+                chain: Chain {
+                    filter: true,
+                    ..Chain::default()
+                },
+                ..SimConfig::default()
+            };
+            let out = collect(Simulator::new(part.clone(), motion, cfg).unwrap(), 333);
+            // The 40 Hz amplitude of z over the last 2 s (whole periods at both rates),
+            // by projection on cos and sin.
+            let n = out.len();
+            let (mut c, mut s) = (0.0, 0.0);
+            let k0 = n / 2;
+            for (k, v) in out.iter().enumerate().skip(k0) {
+                let w = std::f64::consts::TAU * f * k as f64 / rate;
+                c += v[2] * w.cos();
+                s += v[2] * w.sin();
+            }
+            let got = 2.0 * c.hypot(s) / (n - k0) as f64;
+            let (h, w) = (1.0 / rate, std::f64::consts::TAU * f);
+            let a = (-h / tau).exp();
+            let held = amp * (1.0 - a) / (1.0 - a * (w * h).cos()).hypot(a * (w * h).sin());
+            let analog = amp / (w * tau).hypot(1.0);
+            // The sensor's scale (typical: 1) and the start-up transient (τ ≪ 2 s) aside,
+            // the held response to 1e-6.
+            assert!(
+                (got / held - 1.0).abs() < 1e-6,
+                "{rate} Hz: {got} against {held}"
+            );
+            assert!(
+                off_range.contains(&(held / analog - 1.0)),
+                "{rate} Hz: {held} against the analog {analog}"
+            );
+        }
+    }
+
+    #[test]
     fn chunk_size_never_changes_the_bits() {
         let cfg = SimConfig {
             duration_s: 3.0,

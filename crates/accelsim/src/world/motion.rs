@@ -294,6 +294,37 @@ impl Motion {
         self.placed.last().map_or(0.0, |p| p.end_s)
     }
 
+    /// The highest frequency of the motion's specific force, Hz (0 for a still sensor): a
+    /// sine's frequency, a random segment's highest tone, a rotation's rate/2π (the rate at
+    /// which gravity turns through the sensor frame, and its centripetal term is constant),
+    /// a trajectory's half rate at its shortest step (what its linear interpolation can
+    /// carry). What a sample rate must resolve for the output filter's response to the
+    /// motion to be right (the filter sees the force held over each sample interval:
+    /// docs/MODEL.md, "Filter").
+    pub fn highest_frequency_hz(&self) -> f64 {
+        self.placed
+            .iter()
+            .map(|p| match &p.segment {
+                Segment::Still { .. } => 0.0,
+                Segment::Rotate { rate_rad_s, .. } => rate_rad_s.abs() / std::f64::consts::TAU,
+                Segment::Sine { frequency_hz, .. } => *frequency_hz,
+                Segment::Random { tones, .. } => tones.iter().map(|t| t.0).fold(0.0, f64::max),
+                Segment::Trajectory(tr) => {
+                    let step = tr
+                        .t_s
+                        .windows(2)
+                        .map(|w| w[1] - w[0])
+                        .fold(f64::INFINITY, f64::min);
+                    if step.is_finite() && step > 0.0 {
+                        0.5 / step
+                    } else {
+                        0.0
+                    }
+                }
+            })
+            .fold(0.0, f64::max)
+    }
+
     /// Local gravity, m/s².
     pub fn gravity_mps2(&self) -> f64 {
         self.gravity_mps2

@@ -346,15 +346,26 @@ fn shard_options(r: &RunArgs, parts: &[(&str, &Params)]) -> Result<Vec<(String, 
 fn write_shard(path: &std::path::Path, file: &ShardFile) -> Result<()> {
     let mut outs = crate::outputs::Outputs::new();
     let range = file.shard.members(file.cfg.members);
+    // An empty shard (more shards than members) holds no member: say so, not "0…0".
+    let held = if range.is_empty() {
+        format!(
+            "no members: {} shards of {} members leave it empty",
+            file.shard.count, file.cfg.members
+        )
+    } else {
+        format!(
+            "members {}…{} of {}",
+            range.start,
+            range.end - 1,
+            file.cfg.members
+        )
+    };
     outs.put(
         path,
         file.to_text().as_bytes(),
         format!(
-            "wrote shard {} (members {}…{} of {}) to {}; `accelsim merge` all {} shards for the run's report",
+            "wrote shard {} ({held}) to {}; `accelsim merge` all {} shards for the run's report",
             file.shard,
-            range.start,
-            range.end.saturating_sub(1),
-            file.cfg.members,
             path.display(),
             file.shard.count
         ),

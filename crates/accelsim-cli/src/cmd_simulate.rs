@@ -317,6 +317,37 @@ pub fn run(a: Args) -> Result<()> {
         Some(t) => Some(temperature(t)?),
         None => None,
     };
+    if let (Some(t), Some(op)) = (&temperature, spec.operating_temperature_c) {
+        // The datasheet's tempcos hold over its operating range; past it they are
+        // extrapolated (and the real part may not work at all): say so.
+        use accelsim::signal::chain::Temperature as T;
+        let (lo, hi) = match t {
+            T::Constant(c) => (*c, *c),
+            T::Ramp { start_c, end_c, .. } => (start_c.min(*end_c), start_c.max(*end_c)),
+            T::Table(p) => p
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), x| {
+                    (l.min(x.1), h.max(x.1))
+                }),
+        };
+        let (min, max) = (
+            op.min.unwrap_or(f64::NEG_INFINITY),
+            op.max.unwrap_or(f64::INFINITY),
+        );
+        if lo < min || hi > max {
+            let span = if lo == hi {
+                format!("is {} °C", trim(lo))
+            } else {
+                format!("spans {} … {} °C", trim(lo), trim(hi))
+            };
+            eprintln!(
+                "note: the temperature {span}, outside the {}'s operating range {} … {} °C: its tempcos are extrapolated there",
+                spec.name,
+                trim(min),
+                trim(max)
+            );
+        }
+    }
     let stage = stage(&a, &params)?;
     match motion {
         None => {
@@ -670,6 +701,25 @@ fn output_format(a: &Args, spec: &accelsim::spec::Spec, total: u64) -> Result<Fo
         None if a.output == "-" => Format::Csv,
         None => Format::from_path(std::path::Path::new(&a.output)),
     };
+    // A name that says the other format would mislead whoever opens the file.
+    let ext = std::path::Path::new(&a.output)
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    let named = match ext.as_deref() {
+        Some("csv") => Some(Format::Csv),
+        Some("npy") => Some(Format::Npy),
+        _ => None,
+    };
+    if let (Some(f), Some(named)) = (a.format.as_deref(), named) {
+        if named != format {
+            bail!(
+                "-o {} --format {f}: the name says {}; name the file .{f} or drop --format",
+                a.output,
+                if named == Format::Npy { "NPY" } else { "CSV" }
+            );
+        }
+    }
     if format == Format::Npy && a.digits.is_some() {
         bail!(
             "--digits has no effect on NPY output (float64 is exact): drop --digits or write CSV"

@@ -1397,6 +1397,22 @@ fn reproduce_no_plots_writes_nothing() {
 }
 
 #[test]
+fn a_temperature_outside_the_operating_range_gets_a_note() {
+    let note = |t: &str| {
+        let o = run(&["simulate", "ADXL335", "--temperature", t, "-o", "out.csv"]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        stderr(&o)
+    };
+    let e = note("500degC");
+    assert!(
+        e.contains("the temperature is 500 °C, outside the ADXL335's operating range -40 … 85 °C"),
+        "{e}"
+    );
+    assert!(note("ramp:25degC..100degC/10s").contains("spans 25 … 100 °C"));
+    assert!(!note("85degC").contains("operating range"));
+}
+
+#[test]
 fn motion_near_the_sample_rate_gets_a_note_on_the_filter() {
     let dir = tempfile::tempdir().unwrap();
     std::fs::write(

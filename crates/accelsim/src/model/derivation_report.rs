@@ -210,7 +210,7 @@ fn axis_line(a: &AxisCoefficients) -> String {
         })
         .collect();
     format!(
-        "  {}: B = {} mg, ΔK/K = {}, quadratic = {} /g{}{}\n     drawn tempcos: zero-g drift at the output {} mg/°C (the datasheet figure), so b_T = {} mg/°C; s_T = {} %/°C\n",
+        "  {}: B = {} mg, ΔK/K = {}, quadratic = {} /g{}{}\n     drawn tempcos: zero-g drift at the output {} mg/°C (this instance's, drawn within the datasheet's figure), so b_T = {} mg/°C; s_T = {} %/°C\n",
         a.axis,
         trim(a.bias_mg),
         trim(a.scale_error),

@@ -702,14 +702,23 @@ fn trajectory_row(
             format!("{} cells, the header has {}", cells.len(), cols.len()),
         ));
     }
+    // The error of cell `c`, at the cell's own column (1-based, in characters, where its
+    // text starts).
+    let cell_err = |c: usize, message: String| {
+        let start: usize = row.split(',').take(c).map(|p| p.len() + 1).sum();
+        let piece = row.split(',').nth(c).unwrap_or("");
+        let lead = piece.len() - piece.trim_start().len();
+        let mut e = err(line, &cols[c], message);
+        e.column = row[..start + lead].chars().count() + 1;
+        e
+    };
     let num = |c: usize| -> Result<f64, ScenarioError> {
         let v: f64 = cells[c]
             .parse()
-            .map_err(|_| err(line, &cols[c], format!("`{}` is not a number", cells[c])))?;
+            .map_err(|_| cell_err(c, format!("`{}` is not a number", cells[c])))?;
         if !v.is_finite() {
-            return Err(err(
-                line,
-                &cols[c],
+            return Err(cell_err(
+                c,
                 format!("`{}` is not a finite number", cells[c]),
             ));
         }
@@ -775,7 +784,7 @@ fn trajectory_row(
                 v(x).total_cmp(&v(y))
             })
             .expect("three columns");
-        return Err(err(line, &cols[worst], format!("specific force {:e} m/s² is beyond the valid range ±{MAX_ABS_ACCEL_MPS2:e} m/s² (about 10⁸ g): a unit mistake?", f.norm())));
+        return Err(cell_err(worst, format!("specific force {:e} m/s² is beyond the valid range ±{MAX_ABS_ACCEL_MPS2:e} m/s² (about 10⁸ g): a unit mistake?", f.norm())));
     }
     Ok((t, f))
 }
@@ -1032,5 +1041,11 @@ move = "1 s"
             3
         );
         assert_eq!(bad("t_s,fx_g,fy_g,fz_g\n0,0,0,1\n2,0,0,1,5\n").line, 3);
+        // A cell's error points at the cell: `nan` in fy_g starts at column 5 of `1,0,nan,1`,
+        // and at 7 with spaces after the commas.
+        let e = bad("t_s,fx_g,fy_g,fz_g\n0,0,0,1\n1,0,nan,1\n");
+        assert_eq!((e.line, e.column, e.field.as_str()), (3, 5, "fy_g"));
+        let e = bad("t_s,fx_g,fy_g,fz_g\n0,0,0,1\n1, 0, x, 1\n");
+        assert_eq!((e.column, e.field.as_str()), (7, "fy_g"));
     }
 }

@@ -28,21 +28,48 @@ pub fn render_plot(path: &Path, file: &str, results: &[AllanColumn]) -> Result<V
     .map_err(|e| e.context(format!("cannot plot to {}", path.display())))
 }
 
-/// Log-axis tick label: plain decimals for 10⁻³ … 10⁴, else 1e-5 style.
+/// Log-axis tick label: plain decimals for 0.001 … 1000, else powers of ten written as
+/// such (10⁴, 2×10⁵, 10⁻⁵), so that an axis never mixes `10000` with `1e5`.
 fn log_tick(v: f64) -> String {
     if v <= 0.0 || !v.is_finite() {
         return String::new();
     }
-    let e = v.log10();
-    if (-3.0..5.0).contains(&e) {
+    let plain = |v: f64| {
         let s = sig(v, 2);
         if s.contains('.') {
             s.trim_end_matches('0').trim_end_matches('.').to_string()
         } else {
             s
         }
+    };
+    let e = v.log10();
+    if (-3.0..4.0).contains(&e) {
+        return plain(v);
+    }
+    let sup = |c: char| match c {
+        '-' => '⁻',
+        d => ['⁰', '¹', '²', '³', '⁴', '⁵', '⁶', '⁷', '⁸', '⁹'][d as usize - '0' as usize],
+    };
+    let n = e.floor() as i32;
+    let power = format!("10{}", n.to_string().chars().map(sup).collect::<String>());
+    let m = v / 10f64.powi(n);
+    if (m - m.round()).abs() < 1e-9 && m.round() == 1.0 {
+        power
     } else {
-        format!("1e{}", e.round() as i32)
+        format!("{}×{power}", plain(m))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn log_ticks_are_plain_or_powers_of_ten_never_both_kinds_of_number() {
+        let t = super::log_tick;
+        assert_eq!([t(0.01), t(1.0), t(1000.0)], ["0.01", "1", "1000"]);
+        assert_eq!(
+            [t(1e4), t(1e5), t(2e4), t(1e-5)],
+            ["10⁴", "10⁵", "2×10⁴", "10⁻⁵"]
+        );
     }
 }
 

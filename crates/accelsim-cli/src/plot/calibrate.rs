@@ -93,7 +93,7 @@ where
         .filter_map(|(k, e)| e.map(|e| ((k + 1) as f64, e * MG)))
         .collect();
     let sl = spread(&pl.iter().map(|p| p.1 / MG).collect::<Vec<_>>());
-    let mut zoomed = vec![(
+    let mut after = vec![(
         &pa,
         plot::BLUE,
         format!(
@@ -103,7 +103,7 @@ where
         ),
     )];
     if pl.len() >= 2 {
-        zoomed.push((
+        after.push((
             &pl,
             plot::GREEN,
             format!(
@@ -113,6 +113,14 @@ where
             ),
         ));
     }
+    // The fitted windows alone are a zoom on the top panel's "after"; with the
+    // leave-one-out predictions (each window predicted by the fit of the others: larger,
+    // the honest out-of-sample error) the scale is theirs, so the caption says what it is.
+    let caption = if after.len() > 1 {
+        "after calibration: fitted, and each window predicted by the others"
+    } else {
+        "after calibration (zoomed)"
+    };
     let panels: [Panel<'_, DB>; 2] = [
         (
             &top,
@@ -138,7 +146,7 @@ where
                 ),
             ],
         ),
-        (&bottom, "after calibration (zoomed)", zoomed),
+        (&bottom, caption, after),
     ];
     for (area, caption, series) in panels {
         draw_panel(area, caption, series, windows.len())?;

@@ -7,6 +7,9 @@ use anyhow::{anyhow, bail, Result};
 
 use crate::args::{load_spec, quantity};
 
+/// Largest --sensitivity accepted, V/g: analog parts give from tens of mV/g to about 1 V/g.
+const MAX_SENSITIVITY_V_PER_G: f64 = 20.0;
+
 /// Decode raw ADC counts into acceleration.
 ///
 /// With --sensitivity: the paper's equation (4),
@@ -26,7 +29,7 @@ pub struct Args {
     /// Accelerometer supply voltage (e.g. 3V).
     #[arg(long, default_value = "3V", allow_hyphen_values = true)]
     supply: String,
-    /// Sensitivity for equation (4) (e.g. 300mV/g).
+    /// Sensitivity for equation (4) (e.g. 300mV/g; a bare number is V/g, at most 20).
     #[arg(long, conflicts_with = "part", allow_hyphen_values = true)]
     sensitivity: Option<String>,
     /// Take zero-g and sensitivity from this part (name or spec file) at --supply.
@@ -68,6 +71,14 @@ pub fn run(a: Args) -> Result<()> {
         (Some(s), None) => {
             let s_v_per_g = quantity(s, Dimension::Sensitivity, "V/g", "--sensitivity")?
                 * STANDARD_GRAVITY_MPS2;
+            // A bare number is V/g (the paper's 0.30); datasheets print mV/g (300), a
+            // thousandfold apart: a sensitivity no analog part has is refused.
+            if s_v_per_g > MAX_SENSITIVITY_V_PER_G {
+                bail!(
+                    "--sensitivity {s}: {} V/g is beyond any analog accelerometer's (valid: up to {MAX_SENSITIVITY_V_PER_G} V/g; a bare number is V/g: did you mean {s}mV/g?)",
+                    trim(s_v_per_g)
+                );
+            }
             lines.push(format!(
                 "equation (4): A = (ADC·{}/{} − {}/2) / {} V/g",
                 trim(adc.vref_v),

@@ -112,7 +112,8 @@ pub struct Args {
     /// Temperature: a constant (25degC), a ramp (ramp:25degC..85degC/600s) or a CSV file of t_s,temp_c.
     #[arg(long, allow_hyphen_values = true)]
     temperature: Option<String>,
-    /// White-noise density for all axes, overriding the spec (e.g. 150ug/rtHz, 0.05m/s/rth).
+    /// White-noise density for all axes, overriding the spec (e.g. 150ug/rtHz, 0.05m/s/rth;
+    /// a bare number is µg/√Hz).
     #[arg(long, allow_hyphen_values = true)]
     white: Option<String>,
     /// The white-noise density (of --white or the spec) is two-sided (ADEV at 1 s): × √2.

@@ -138,8 +138,8 @@ pub fn run(a: Args) -> Result<()> {
         plan.output("-o", p, &["toml"])?;
     }
     if let Some(p) = &a.apply {
-        plan.output("--apply", p, &["csv"])
-            .context("(the corrected recording is written as CSV: name it .csv)")?;
+        // (The corrected recording is CSV: the plan's own error names the extension.)
+        plan.output("--apply", p, &["csv"])?;
     }
     if let Some(p) = &a.plot {
         plan.output("--plot", p, &["png", "svg"])?;

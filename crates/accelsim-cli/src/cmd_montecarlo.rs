@@ -520,7 +520,7 @@ fn histograms(
             values: &vel,
         },
         plot::Histogram {
-            title: "output noise".into(),
+            title: "output noise, noisiest axis".into(),
             x_label: "σ of output − truth (mg)".into(),
             values: &noise,
         },

@@ -56,7 +56,7 @@ fn montecarlo_is_identical_at_any_thread_count() {
         "scale error z (%)",
         "tilt error (deg)",
         "velocity drift",
-        "output noise (mg)",
+        "output noise, noisiest axis (mg)",
     ] {
         assert!(out.contains(q), "missing `{q}` in {out}");
     }

@@ -116,7 +116,7 @@ impl McStatistics {
             m.iter().map(|x| x.position_drift_m).collect(),
         );
         add(
-            "output noise (mg)".into(),
+            "output noise, noisiest axis (mg)".into(),
             m.iter().map(|x| x.noise_mps2 / G0 * 1e3).collect(),
         );
         McStatistics {

@@ -73,11 +73,16 @@ impl OdrPick {
             ),
             None => "no bandwidth given: band-limited at ODR/2, not shaped".to_string(),
         };
-        let noise = if self.setting.noise_density_mps2_per_rthz.is_some() {
-            "noise density of this ODR"
-        } else {
-            "the spec's noise density"
-        };
+        let nu = self.params.noise_density_mps2_per_rthz[first_axis(&self.params) as usize];
+        let noise = format!(
+            "noise density {} µg/√Hz ({})",
+            fmt(nu / crate::spec::units::STANDARD_GRAVITY_MPS2 * 1e6),
+            if self.setting.noise_density_mps2_per_rthz.is_some() {
+                "this ODR's"
+            } else {
+                "the spec's: its ODR table gives none"
+            }
+        );
         format!(
             "ODR {} Hz{}: {filter}; {noise}",
             fmt(self.rate_hz),

@@ -569,7 +569,8 @@ fn go<S: Scenario + Clone + Send + 'static>(
         outs.add(
             file,
             format!(
-                "wrote {total} samples of {} to {} (site {}, {} gravity: g = {g:.6} m/s²)",
+                "wrote {total} sample{} of {} to {} (site {}, {} gravity: g = {g:.6} m/s²)",
+                if total == 1 { "" } else { "s" },
                 spec.name,
                 path.display(),
                 a.site,

@@ -231,7 +231,15 @@ pub fn read_recording(
     options: &accelsim::io::recording::ReadOptions,
     column_hint: &str,
 ) -> Result<accelsim::io::recording::Recording> {
-    accelsim::io::recording::read(file, options).map_err(|e| recording_error(e, column_hint))
+    let rec = accelsim::io::recording::read(file, options)
+        .map_err(|e| recording_error(e, column_hint))?;
+    if rec.rate_source.contains("overruling") {
+        eprintln!(
+            "note: {}: --rate {} Hz ({})",
+            rec.path, rec.rate_hz, rec.rate_source
+        );
+    }
+    Ok(rec)
 }
 
 /// A reader's error, with the flag that fixes it; `column_hint` says how to choose columns

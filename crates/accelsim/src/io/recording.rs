@@ -21,7 +21,10 @@
 //!
 //!   A metadata key `Fs` (or `rate`, `rate_hz`, `sample rate`, any case) gives the rate in
 //!   Hz; when the file also has a `t_s` column, the two must agree to 1 part in 10⁶ (else
-//!   [`RecordingError::RateMismatch`]: give the rate or the time column to choose).
+//!   [`RecordingError::RateMismatch`]: give the rate or the time column to choose). A rate
+//!   given ([`RateSpec::Hz`]) overrules a CSV's `t_s` column, which is then not read but
+//!   for its ends: where the rate they imply differs (by more than 1 part in 10⁶),
+//!   [`Recording::rate_source`] says so.
 //!   Integer counts need a scale ([`ColumnUnit::Counts`], e.g. 16384 counts per g).
 //!
 //! The header is the first line whose every field is a name (not a number) and which is
@@ -400,6 +403,10 @@ struct Table {
     row_word: &'static str,
     /// A time column checked while streaming instead of kept (NPY): its column and summary.
     time_summary: Option<(usize, TimeSummary)>,
+    /// With a rate given, a CSV's `t_s` column is not read, but its first and last values
+    /// are kept where they parse (the rate they imply is said beside the given one when the
+    /// two disagree; never an error: a given rate is how a user overrules the column).
+    t_s_ends: Option<(f64, f64)>,
 }
 
 /// A time column seen once, in order, without keeping it: first and last value, and
@@ -677,6 +684,14 @@ fn parse_csv<R: Read>(
     for &i in &idx {
         values[i] = Some(Vec::new());
     }
+    // A given rate leaves `t_s` unread: its ends only, to say where they disagree.
+    let t_s_col = match opts.rate {
+        RateSpec::Hz(_) => columns.iter().position(|c| c == "t_s"),
+        _ => None,
+    };
+    // The first value parsed at once; the last row's text kept (copied into one buffer,
+    // not parsed per row) and parsed at the end.
+    let (mut t_first, mut t_last) = (None, String::new());
     drop(records);
     let mut lines = Lines::Runs(Vec::new(), 0);
     // One record reused for every data row (not a new one per row).
@@ -718,9 +733,20 @@ fn parse_csv<R: Read>(
             }
             values[i].as_mut().expect("selected").push(v);
         }
+        if let Some(c) = t_s_col {
+            if t_first.is_none() {
+                t_first = Some(r[c].trim().parse::<f64>().ok());
+            }
+            t_last.clear();
+            t_last.push_str(r[c].trim());
+        }
         lines.push(line);
         row = rdr.read_record(&mut r).map_err(|e| csv_err(name, e))?;
     }
+    let t_s_ends = match (t_first, t_last.parse::<f64>()) {
+        (Some(Some(a)), Ok(b)) => Some((a, b)),
+        _ => None,
+    };
     Ok(Table {
         labels: columns.clone(),
         columns,
@@ -729,6 +755,7 @@ fn parse_csv<R: Read>(
         lines,
         row_word: "line",
         time_summary: None,
+        t_s_ends,
     })
 }
 
@@ -1111,6 +1138,7 @@ impl NpyColumns {
             lines: Lines::Rows(self.rows),
             row_word: "row",
             time_summary: self.time,
+            t_s_ends: None,
         })
     }
 }
@@ -1219,7 +1247,23 @@ fn rate_of(t: &Table, opts: &ReadOptions, path: &str) -> Result<(f64, String), R
                     from: "given".into(),
                 });
             }
-            (*hz, "given".to_string())
+            // The rate `t_s` implies, (n − 1)/(t_last − t_first), where it disagrees (to
+            // 1 part in 10⁶): said in the source, not an error.
+            let implied = t.t_s_ends.and_then(|(a, b)| {
+                let mut time_hz = (t.lines.len() as f64 - 1.0) / (b - a);
+                if (time_hz - time_hz.round()).abs() < 1e-9 * time_hz {
+                    time_hz = time_hz.round();
+                }
+                (time_hz.is_finite() && time_hz > 0.0 && (time_hz - *hz).abs() > 1e-6 * *hz)
+                    .then_some(time_hz)
+            });
+            match implied {
+                Some(time_hz) => (
+                    *hz,
+                    format!("given, overruling the column t_s, whose times say {time_hz} Hz"),
+                ),
+                None => (*hz, "given".to_string()),
+            }
         }
         RateSpec::TimeColumn(c) => rate_from_time(
             t,
@@ -1894,6 +1938,29 @@ mod tests {
             } => assert_eq!((meta_hz, time_hz), (100.0, 50.0)),
             e => panic!("{e}"),
         }
+    }
+
+    #[test]
+    fn a_given_rate_that_the_time_column_contradicts_is_said() {
+        let rows = "t_s,az_g\n0,1\n0.02,1\n0.04,1\n0.06,1\n";
+        let given = |text: &str, hz: f64| {
+            let opts = ReadOptions {
+                rate: RateSpec::Hz(hz),
+                ..ReadOptions::default()
+            };
+            read_bytes(text.as_bytes(), "r.csv", &opts).unwrap()
+        };
+        // The given rate is used either way; where t_s says otherwise, the source says so.
+        let r = given(rows, 100.0);
+        assert_eq!(r.rate_hz, 100.0);
+        assert_eq!(
+            r.rate_source,
+            "given, overruling the column t_s, whose times say 50 Hz"
+        );
+        assert_eq!(given(rows, 50.0).rate_source, "given");
+        // A t_s column whose ends do not parse is not read: no error, nothing said.
+        let broken = "t_s,az_g\nstart,1\n0.02,1\n0.04,1\nend,1\n";
+        assert_eq!(given(broken, 100.0).rate_source, "given");
     }
 
     #[test]

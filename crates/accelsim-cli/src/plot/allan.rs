@@ -60,19 +60,6 @@ fn log_tick(v: f64) -> String {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    #[test]
-    fn log_ticks_are_plain_or_powers_of_ten_never_both_kinds_of_number() {
-        let t = super::log_tick;
-        assert_eq!([t(0.01), t(1.0), t(1000.0)], ["0.01", "1", "1000"]);
-        assert_eq!(
-            [t(1e4), t(1e5), t(2e4), t(1e-5)],
-            ["10⁴", "10⁵", "2×10⁴", "10⁻⁵"]
-        );
-    }
-}
-
 /// A fitted component line: key, colour, σ(τ).
 type Part<'a> = (&'static str, RGBColor, Box<dyn Fn(f64) -> f64 + 'a>);
 
@@ -375,4 +362,17 @@ where
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 10, y)], style));
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn log_ticks_are_plain_or_powers_of_ten_never_both_kinds_of_number() {
+        let t = super::log_tick;
+        assert_eq!([t(0.01), t(1.0), t(1000.0)], ["0.01", "1", "1000"]);
+        assert_eq!(
+            [t(1e4), t(1e5), t(2e4), t(1e-5)],
+            ["10⁴", "10⁵", "2×10⁴", "10⁻⁵"]
+        );
+    }
 }

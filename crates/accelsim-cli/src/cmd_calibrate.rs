@@ -138,8 +138,15 @@ pub fn run(a: Args) -> Result<()> {
         plan.output("-o", p, &["toml"])?;
     }
     if let Some(p) = &a.apply {
-        // (The corrected recording is CSV: the plan's own error names the extension.)
-        plan.output("--apply", p, &["csv"])?;
+        // The corrected recording is CSV: said where the name is the error, not before
+        // every other one (the same file as the input, a missing folder…).
+        plan.output("--apply", p, &["csv"]).map_err(|e| {
+            if e.to_string().contains("must end in") {
+                e.context("(the corrected recording is written as CSV: name it .csv)")
+            } else {
+                e
+            }
+        })?;
     }
     if let Some(p) = &a.plot {
         plan.output("--plot", p, &["png", "svg"])?;

@@ -125,8 +125,19 @@ pub fn run(a: Args) -> Result<()> {
             ));
             for (c, &i) in counts.iter().zip(&present) {
                 let (acc, v0, s) = decode_with_part(&adc, *c, supply, analog, i).map_err(named)?;
+                // Past the part's full scale no still or moving part reads: the counts, the
+                // ADC or the supply do not match it.
+                let range = params.range_mps2[i];
+                let beyond = if acc.abs() > range {
+                    format!(
+                        "  (beyond the part's ±{} g: check --adc-bits, --vref and --supply)",
+                        trim(in_g(range))
+                    )
+                } else {
+                    String::new()
+                };
                 lines.push(format!(
-                    "  {}: {c:>6} → {:.4} V;  V0 = {v0:.4} V, S = {:.1} mV/g → {:.3} g",
+                    "  {}: {c:>6} → {:.4} V;  V0 = {v0:.4} V, S = {:.1} mV/g → {:.3} g{beyond}",
                     axes[i],
                     adc.volts(*c).map_err(named)?,
                     s * STANDARD_GRAVITY_MPS2 * 1e3,

@@ -1397,6 +1397,24 @@ fn reproduce_no_plots_writes_nothing() {
 }
 
 #[test]
+fn decoded_values_beyond_the_parts_range_are_flagged() {
+    // A 32-bit ADC reads the Arduino's counts as ≈ 0 V: −5 g, past the ADXL335's ±3.6 g.
+    let out = ok(&[
+        "decode",
+        "--counts",
+        "328,327,406",
+        "--part",
+        "adxl335",
+        "--adc-bits",
+        "32",
+    ]);
+    assert_eq!(out.matches("beyond the part's ±3.6 g").count(), 3, "{out}");
+    // The paper's 10-bit readings are within it.
+    let out = ok(&["decode", "--counts", "328,327,406", "--part", "adxl335"]);
+    assert!(!out.contains("beyond"), "{out}");
+}
+
+#[test]
 fn a_temperature_outside_the_operating_range_gets_a_note() {
     let note = |t: &str| {
         let o = run(&["simulate", "ADXL335", "--temperature", t, "-o", "out.csv"]);

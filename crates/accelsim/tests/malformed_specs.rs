@@ -275,7 +275,7 @@ const CASES: &[Case] = &[
         file: "negative-filter-resistor.toml",
         at: At::Text("\"-32 kOhm\""),
         field: "analog.filter_resistor",
-        words: &["must be positive", "-32000", "> 0"],
+        words: &["must be positive", "(got `-32 kOhm`)", "> 0"],
     },
     Case {
         file: "analog-table-on-digital.toml",

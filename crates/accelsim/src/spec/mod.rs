@@ -950,16 +950,21 @@ impl Ctx<'_> {
         for a in self.axes.iter() {
             let f = &figs[a as usize];
             let values = [f.min, f.typ, f.max].into_iter().flatten();
+            // The value as written where the figure is one text, else in SI.
+            let got = |x: f64| match v.get_ref() {
+                RawValue::Text(t) => format!("`{t}`"),
+                _ => format!("{} in SI units", sig(x)),
+            };
             let bad = match check {
                 Check::Any => None,
                 Check::NonNegative => values
                     .into_iter()
                     .find(|x| *x < 0.0)
-                    .map(|x| format!("must not be negative (got {x} in SI units); valid: ≥ 0")),
+                    .map(|x| format!("must not be negative (got {}); valid: ≥ 0", got(x))),
                 Check::Positive => values
                     .into_iter()
                     .find(|x| *x <= 0.0)
-                    .map(|x| format!("must be positive (got {x} in SI units); valid: > 0")),
+                    .map(|x| format!("must be positive (got {}); valid: > 0", got(x))),
                 Check::Within {
                     lo,
                     hi,

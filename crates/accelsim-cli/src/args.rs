@@ -233,7 +233,10 @@ pub fn read_recording(
 ) -> Result<accelsim::io::recording::Recording> {
     let rec = accelsim::io::recording::read(file, options)
         .map_err(|e| recording_error(e, column_hint))?;
-    if rec.rate_source.contains("overruling") {
+    if rec
+        .rate_source
+        .starts_with(accelsim::io::recording::RATE_OVERRULES_TIME)
+    {
         eprintln!(
             "note: {}: --rate {} Hz ({})",
             rec.path, rec.rate_hz, rec.rate_source

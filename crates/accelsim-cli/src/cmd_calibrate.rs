@@ -141,7 +141,7 @@ pub fn run(a: Args) -> Result<()> {
         // The corrected recording is CSV: said where the name is the error, not before
         // every other one (the same file as the input, a missing folder…).
         plan.output("--apply", p, &["csv"]).map_err(|e| {
-            if e.to_string().contains("must end in") {
+            if e.to_string().contains(crate::outputs::EXTENSION_REFUSED) {
                 e.context("(the corrected recording is written as CSV: name it .csv)")
             } else {
                 e

@@ -321,16 +321,7 @@ pub fn run(a: Args) -> Result<()> {
     if let (Some(t), Some(op)) = (&temperature, spec.operating_temperature_c) {
         // The datasheet's tempcos hold over its operating range; past it they are
         // extrapolated (and the real part may not work at all): say so.
-        use accelsim::signal::chain::Temperature as T;
-        let (lo, hi) = match t {
-            T::Constant(c) => (*c, *c),
-            T::Ramp { start_c, end_c, .. } => (start_c.min(*end_c), start_c.max(*end_c)),
-            T::Table(p) => p
-                .iter()
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), x| {
-                    (l.min(x.1), h.max(x.1))
-                }),
-        };
+        let (lo, hi) = t.extremes_c();
         let (min, max) = (
             op.min.unwrap_or(f64::NEG_INFINITY),
             op.max.unwrap_or(f64::INFINITY),
@@ -378,9 +369,9 @@ pub fn run(a: Args) -> Result<()> {
 /// What the output filter makes of motion near the sample rate: it is driven by the force
 /// held over each sample interval (docs/MODEL.md, "Filter"), so a motion at `f_hz` with fewer
 /// than 10 samples per period comes out with a misstated amplitude and phase. For a
-/// one-pole filter (time constant τ) the held response, b/(1 − a·e^(−iωh)) with
-/// a = e^(−h/τ) and b = 1 − a, is set against the analog output's 1/(1 + iωτ) and the rate
-/// that brings the amplitude within 1 % is named; for other filters, the rule of thumb.
+/// one-pole filter, the error ([`accelsim::signal::chain::held_response_error`]) and the
+/// rate that brings the amplitude within 1 % are named; for other filters, the rule of
+/// thumb.
 fn held_motion_note(
     f_hz: f64,
     rate_hz: f64,
@@ -409,17 +400,7 @@ fn held_motion_note(
             trim(10.0 * f_hz)
         ));
     }
-    // (amplitude ratio − 1, phase difference in degrees) of the held response at rate r.
-    let off = |r: f64| {
-        let (h, w) = (1.0 / r, std::f64::consts::TAU * f_hz);
-        let a = (-h / tau).exp();
-        let (c, s) = ((w * h).cos(), (w * h).sin());
-        // b / (1 − a·(c − i s)) = b / ((1 − a c) + i a s)
-        let (re, im) = (1.0 - a * c, a * s);
-        let held = ((1.0 - a) / re.hypot(im), -im.atan2(re));
-        let analog = (1.0 / (w * tau).hypot(1.0), -(w * tau).atan());
-        (held.0 / analog.0 - 1.0, (held.1 - analog.1).to_degrees())
-    };
+    let off = |r: f64| accelsim::signal::chain::held_response_error(tau, r, f_hz);
     let (amp, phase) = off(rate_hz);
     let mut r = rate_hz;
     while off(r).0.abs() > 0.01 && r < 1e4 * rate_hz {

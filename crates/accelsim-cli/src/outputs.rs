@@ -23,6 +23,10 @@ use std::path::{Path, PathBuf};
 use accelsim::io::output::{output_kind, AtomicFile, OutputKind};
 use anyhow::{bail, Result};
 
+/// The words of [`Plan::output`]'s error for a name without one of the extensions (a
+/// command may add its own hint to that error alone).
+pub const EXTENSION_REFUSED: &str = "the file name must end in";
+
 /// Exit status of a run that failed while writing an output (disk full, closed FIFO…).
 pub const EXIT_WRITE_FAILED: i32 = 1;
 /// Exit status of a run refused for its arguments or inputs, before any output.
@@ -127,10 +131,7 @@ impl Plan {
                 .to_ascii_lowercase();
             if !extensions.contains(&ext.as_str()) {
                 let list: Vec<String> = extensions.iter().map(|e| format!(".{e}")).collect();
-                bail!(
-                    "{flag} {shown}: the file name must end in {}",
-                    list.join(" or ")
-                );
+                bail!("{flag} {shown}: {EXTENSION_REFUSED} {}", list.join(" or "));
             }
         }
         if kind != OutputKind::Direct {

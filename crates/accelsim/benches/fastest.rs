@@ -64,24 +64,14 @@ fn main() {
             Box::new(|| {
                 white.three_normals(black_box(&mut draws[..]), sigma);
                 black_box(&draws);
-                for rng in slow.iter_mut() {
-                    for v in black_box(&mut slow_buf[..]).iter_mut() {
-                        *v = rng.next_normal();
-                    }
-                }
-                black_box(&slow_buf);
+                slow_draws(&mut slow, &mut slow_buf);
             }),
         ),
         (
             "baseline_rng_full_chain_bare_draws",
             Box::new(|| {
                 black_box(bare.bare(CHUNK));
-                for rng in bare_slow.iter_mut() {
-                    for v in black_box(&mut bare_slow_buf[..]).iter_mut() {
-                        *v = rng.next_normal();
-                    }
-                }
-                black_box(&bare_slow_buf);
+                slow_draws(&mut bare_slow, &mut bare_slow_buf);
             }),
         ),
         (
@@ -218,6 +208,18 @@ fn main() {
     ) {
         println!("full chain / its draws bare (unscaled, not interleaved) {bare:.2}");
     }
+}
+
+/// The slow terms' normals of one chunk, as the engine draws them: `buf.len()` from each
+/// axis's generator.
+#[inline(always)]
+fn slow_draws(rngs: &mut [ClassicNormals; 3], buf: &mut [f64]) {
+    for rng in rngs.iter_mut() {
+        for v in black_box(&mut *buf).iter_mut() {
+            *v = rng.next_normal();
+        }
+    }
+    black_box(&*buf);
 }
 
 /// A case: `CHUNK` samples of `sim`, converted by `stage` when there is one.

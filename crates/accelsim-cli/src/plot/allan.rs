@@ -34,14 +34,8 @@ fn log_tick(v: f64) -> String {
     if v <= 0.0 || !v.is_finite() {
         return String::new();
     }
-    let plain = |v: f64| {
-        let s = sig(v, 2);
-        if s.contains('.') {
-            s.trim_end_matches('0').trim_end_matches('.').to_string()
-        } else {
-            s
-        }
-    };
+    // Two significant digits, without trailing zeros.
+    let plain = |v: f64| accelsim::spec::compare::sig(v, 2);
     let e = v.log10();
     if (-3.0..4.0).contains(&e) {
         return plain(v);

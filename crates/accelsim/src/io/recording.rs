@@ -51,6 +51,10 @@ use std::path::Path;
 
 use crate::spec::units::{MAX_ABS_ACCEL_MPS2, STANDARD_GRAVITY_MPS2};
 
+/// What [`Recording::rate_source`] holds when a rate given overrules a CSV's `t_s`
+/// column whose times say otherwise (followed by the rate they say).
+pub const RATE_OVERRULES_TIME: &str = "given, overruling the column t_s, whose times say";
+
 /// Where the sample rate comes from.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub enum RateSpec {
@@ -1258,10 +1262,7 @@ fn rate_of(t: &Table, opts: &ReadOptions, path: &str) -> Result<(f64, String), R
                     .then_some(time_hz)
             });
             match implied {
-                Some(time_hz) => (
-                    *hz,
-                    format!("given, overruling the column t_s, whose times say {time_hz} Hz"),
-                ),
+                Some(time_hz) => (*hz, format!("{RATE_OVERRULES_TIME} {time_hz} Hz")),
                 None => (*hz, "given".to_string()),
             }
         }

@@ -143,6 +143,19 @@ impl Temperature {
         }
     }
 
+    /// The lowest and highest T of the profile, °C.
+    pub fn extremes_c(&self) -> (f64, f64) {
+        match self {
+            Temperature::Constant(c) => (*c, *c),
+            Temperature::Ramp { start_c, end_c, .. } => (start_c.min(*end_c), start_c.max(*end_c)),
+            Temperature::Table(p) => p
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), x| {
+                    (l.min(x.1), h.max(x.1))
+                }),
+        }
+    }
+
     /// Whether T never changes.
     pub fn constant_value(&self) -> Option<f64> {
         match self {
@@ -659,6 +672,23 @@ impl Filter {
     pub fn sigma(&self) -> f64 {
         self.q / (1.0 - self.a * self.a).sqrt()
     }
+}
+
+/// How far the one-pole filter's steady response to motion at `f_hz` is off the analog
+/// output's when sampled at `rate_hz`: the engine drives the filter with the force held
+/// over each sample interval, ending at the sample (z_j = a·z_{j−1} + (1 − a)·x_j), whose
+/// response is b/(1 − a·e^(−iωh)) with h = 1/f_s, a = e^(−h/τ), b = 1 − a; the analog
+/// output's is 1/(1 + iωτ). Returns (amplitude ratio − 1, phase difference in degrees):
+/// for τ = 3.2 ms and 40 Hz, +18.4 % and +37.4° at 100 Hz, +0.26 % at 1 kHz
+/// (docs/MODEL.md, "Filter").
+pub fn held_response_error(tau_s: f64, rate_hz: f64, f_hz: f64) -> (f64, f64) {
+    let (h, w) = (1.0 / rate_hz, std::f64::consts::TAU * f_hz);
+    let a = (-h / tau_s).exp();
+    // b / (1 − a·(cos ωh − i sin ωh)) = b / ((1 − a cos ωh) + i a sin ωh)
+    let (re, im) = (1.0 - a * (w * h).cos(), a * (w * h).sin());
+    let held = ((1.0 - a) / re.hypot(im), -im.atan2(re));
+    let analog = (1.0 / (w * tau_s).hypot(1.0), -(w * tau_s).atan());
+    (held.0 / analog.0 - 1.0, (held.1 - analog.1).to_degrees())
 }
 
 /// −3 dB frequency of an RC low-pass, Hz: 1/(2π·R·C).

@@ -1104,7 +1104,8 @@ mod tests {
         // docs/MODEL.md, "Filter": the one-pole filter is driven by the force held over
         // each sample interval, ending at the sample (z_j = a·z_{j−1} + (1 − a)·x_j). A
         // 40 Hz sine along z through the ADXL335's RC (τ = 3.2 ms), typical part, no noise:
-        // its steady amplitude is A·|b/(1 − a·e^(−iωh))| (what `simulate`'s note quotes),
+        // its steady amplitude is A·|b/(1 − a·e^(−iωh))| (`chain::held_response_error`,
+        // what `simulate`'s note quotes),
         // +18 % off the analog output's A/|1 + iωτ| at 100 Hz, +0.26 % at 1 kHz.
         use crate::world::motion::{Motion, Segment};
         let p = derive(
@@ -1145,20 +1146,21 @@ mod tests {
                 s += v[2] * w.sin();
             }
             let got = 2.0 * c.hypot(s) / (n - k0) as f64;
-            let (h, w) = (1.0 / rate, std::f64::consts::TAU * f);
-            let a = (-h / tau).exp();
-            let held = amp * (1.0 - a) / (1.0 - a * (w * h).cos()).hypot(a * (w * h).sin());
-            let analog = amp / (w * tau).hypot(1.0);
+            let analog = amp / (std::f64::consts::TAU * f * tau).hypot(1.0);
+            let (off, phase) = crate::signal::chain::held_response_error(tau, rate, f);
+            eprintln!(
+                "{rate} Hz: measured / analog amplitude {:.5}, held response {:.5} ({phase:+.1}° in phase)",
+                got / analog,
+                1.0 + off
+            );
             // The sensor's scale (typical: 1) and the start-up transient (τ ≪ 2 s) aside,
             // the held response to 1e-6.
             assert!(
-                (got / held - 1.0).abs() < 1e-6,
-                "{rate} Hz: {got} against {held}"
+                (got / analog - (1.0 + off)).abs() < 1e-6,
+                "{rate} Hz: {got} against {}",
+                analog * (1.0 + off)
             );
-            assert!(
-                off_range.contains(&(held / analog - 1.0)),
-                "{rate} Hz: {held} against the analog {analog}"
-            );
+            assert!(off_range.contains(&off), "{rate} Hz: {off} off the analog");
         }
     }
 

@@ -1008,11 +1008,10 @@ enum Check {
 /// `x` to 6 significant digits, as a person writes it: `-150`, not `-149.99999999999997`
 /// (a value converted to SI and back); `1e300` in exponent form.
 fn sig(x: f64) -> String {
-    let r: f64 = format!("{x:.5e}").parse().unwrap_or(x);
-    if r == 0.0 || (1e-4..1e9).contains(&r.abs()) {
-        format!("{r}")
+    if x == 0.0 || (1e-4..1e9).contains(&x.abs()) {
+        compare::sig(x, 6)
     } else {
-        format!("{r:e}")
+        format!("{:e}", format!("{x:.5e}").parse::<f64>().unwrap_or(x))
     }
 }
 
@@ -1052,8 +1051,8 @@ const TEMPERATURE: Check = Check::Within {
 /// 0.0004 g/√Hz).
 const NOISE_DENSITY: Check = Check::Within {
     lo: 0.0,
-    hi: 9.80665,
-    show: |x| format!("{} ug/rtHz", sig(x / 9.80665e-6)),
+    hi: units::STANDARD_GRAVITY_MPS2,
+    show: |x| format!("{} ug/rtHz", sig(x / units::STANDARD_GRAVITY_MPS2 * 1e6)),
     valid: "0 … 1e6 ug/rtHz (1 g/rtHz)",
 };
 

@@ -255,3 +255,59 @@ fn missing_figures_are_said_marked_and_chosen() {
     );
     assert!(!t.contains("ADXL335 †"), "{t}");
 }
+
+/// The members CSV is in the units of the statistics printed beside it (bias and noise in
+/// mg, scale error in %): each column's mean is the mean of the same quantity's row. A
+/// column in another unit (the scale error as a fraction, as it once was) would be off by
+/// its factor.
+#[test]
+fn members_csv_columns_are_in_the_units_of_the_statistics() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = run_in(
+        dir.path(),
+        &[
+            "montecarlo",
+            "ADXL335",
+            "-n",
+            "40",
+            "--duration",
+            "2s",
+            "--json",
+            "-o",
+            "members.csv",
+        ],
+    );
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let stats: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let csv = std::fs::read_to_string(dir.path().join("members.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let cells: Vec<Vec<f64>> = lines
+        .map(|l| {
+            l.split(',')
+                .map(|c| c.parse().unwrap_or(f64::NAN))
+                .collect()
+        })
+        .collect();
+    assert_eq!(cells.len(), 40);
+    for (column, quantity) in [
+        ("bias_x_mg", "bias x (mg)"),
+        ("scale_error_x_pct", "scale error x (%)"),
+        ("scale_error_z_pct", "scale error z (%)"),
+        ("noise_mg", "output noise, noisiest axis (mg)"),
+    ] {
+        let k = header.iter().position(|h| *h == column).expect(column);
+        let mean = cells.iter().map(|r| r[k]).sum::<f64>() / cells.len() as f64;
+        let row = stats["rows"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|r| r["quantity"] == quantity)
+            .unwrap_or_else(|| panic!("no row {quantity}"));
+        let want = row["mean"].as_f64().unwrap();
+        assert!(
+            (mean - want).abs() <= 1e-9 * want.abs(),
+            "{column}: mean {mean} against {quantity} {want}"
+        );
+    }
+}

@@ -168,17 +168,18 @@ impl McStatistics {
     }
 }
 
-/// Every member's metrics as a table (bias in mg, scale error bare, tilt in degrees,
-/// drifts in m/s and m, noise in mg).
+/// Every member's metrics as a table, in the units of the statistics' rows: bias in mg,
+/// scale error in %, tilt in degrees, drifts in m/s and m, noise in mg; the saturation
+/// margin a fraction of the range, as a `saturation_margin=` requirement states it.
 pub fn members_table(members: &[Metrics]) -> Table {
     let columns = [
         "index",
         "bias_x_mg",
         "bias_y_mg",
         "bias_z_mg",
-        "scale_x",
-        "scale_y",
-        "scale_z",
+        "scale_error_x_pct",
+        "scale_error_y_pct",
+        "scale_error_z_pct",
         "tilt_deg",
         "velocity_drift_mps",
         "position_drift_m",
@@ -193,9 +194,9 @@ pub fn members_table(members: &[Metrics]) -> Table {
                 (x.bias_mps2[0] / G0 * 1e3).to_string(),
                 (x.bias_mps2[1] / G0 * 1e3).to_string(),
                 (x.bias_mps2[2] / G0 * 1e3).to_string(),
-                x.scale_error[0].to_string(),
-                x.scale_error[1].to_string(),
-                x.scale_error[2].to_string(),
+                (x.scale_error[0] * 100.0).to_string(),
+                (x.scale_error[1] * 100.0).to_string(),
+                (x.scale_error[2] * 100.0).to_string(),
                 x.tilt_error_deg.map_or(String::new(), |t| t.to_string()),
                 x.velocity_drift_mps.to_string(),
                 x.position_drift_m.to_string(),

@@ -370,21 +370,30 @@ pub fn read(path: &Path, opts: &ReadOptions) -> Result<Recording, RecordingError
         path: name.clone(),
         source,
     };
-    let mut magic = [0u8; 6];
-    let is_npy = {
+    // The first bytes: NPY's magic string (6 bytes), and enough more to quote in an error.
+    let mut head = [0u8; 16];
+    let (is_npy, got) = {
         // The larger NPY cap for the probe: a CSV is then opened under its own cap.
         let mut f =
             crate::files::open_capped(path, crate::files::NPY_RECORDING_LIMIT).map_err(io_err)?;
         let mut got = 0;
-        while got < 6 {
-            let n = f.read(&mut magic[got..]).map_err(io_err)?;
+        while got < head.len() {
+            let n = f.read(&mut head[got..]).map_err(io_err)?;
             if n == 0 {
                 break;
             }
             got += n;
         }
-        got == 6 && &magic == b"\x93NUMPY"
+        (head[..got].starts_with(b"\x93NUMPY"), got)
     };
+    let named_npy = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("npy"));
+    if named_npy && !is_npy {
+        // Read as CSV, a binary file would fail as "not UTF-8 text", which names neither
+        // the format expected nor what the file is.
+        return Err(npy_error(&name, not_npy_why(&head[..got])));
+    }
     let table = if is_npy {
         read_npy(path, &name, opts)?
     } else {
@@ -907,6 +916,48 @@ fn read_full<R: Read>(r: &mut R, buf: &mut [u8]) -> std::io::Result<usize> {
         }
     }
     Ok(got)
+}
+
+/// Why a file named `.npy` whose first bytes are `head` is not one: it lacks NPY's magic
+/// string, and, where its first bytes are another common format's signature, which.
+fn not_npy_why(head: &[u8]) -> String {
+    let known: [(&[u8], &str); 4] = [
+        (b"\x89PNG", "a PNG image"),
+        (
+            b"PK\x03\x04",
+            "a ZIP archive (an .npz of several arrays, or a zipped file)",
+        ),
+        (b"\x1f\x8b", "gzip-compressed"),
+        (b"%PDF", "a PDF document"),
+    ];
+    let what = known
+        .iter()
+        .find(|(sig, _)| head.starts_with(sig))
+        .map_or(String::new(), |(_, what)| {
+            format!(" (its first bytes say {what})")
+        });
+    let shown: Vec<String> = head.iter().map(|b| format!("{b:02x}")).collect();
+    let text = head
+        .iter()
+        .all(|b| b.is_ascii_graphic() || b.is_ascii_whitespace());
+    if head.is_empty() {
+        "the file is empty; an NPY file starts with the magic string \\x93NUMPY".into()
+    } else if text {
+        format!(
+            "it starts with the text `{}`, not NPY's magic string \\x93NUMPY; a CSV \
+             recording is read as CSV when its name does not end in .npy (rename it .csv)",
+            String::from_utf8_lossy(head)
+                .lines()
+                .next()
+                .unwrap_or("")
+                .trim_end()
+        )
+    } else {
+        format!(
+            "it starts with the bytes {}, not NPY's magic string \\x93NUMPY{what}",
+            shown.join(" ")
+        )
+    }
 }
 
 fn npy_error(name: &str, why: String) -> RecordingError {
@@ -2300,6 +2351,30 @@ mod tests {
                 "{what}: {:?}",
                 streamed.as_ref().err()
             );
+        }
+    }
+
+    #[test]
+    fn a_file_named_npy_without_the_magic_is_refused_as_npy() {
+        let dir = tempfile::tempdir().unwrap();
+        let opts = ReadOptions::default();
+        let cases: [(&[u8], &str); 3] = [
+            (b"\x89PNG\r\n\x1a\n\0\0", "89 50 4e 47 0d 0a 1a 0a 00 00, not NPY's magic string \\x93NUMPY (its first bytes say a PNG image)"),
+            (b"t_s,az_g\n0,1\n0.02,1\n0.04,1\n", "the text `t_s,az_g`, not NPY's magic string \\x93NUMPY; a CSV"),
+            (b"", "the file is empty"),
+        ];
+        for (bytes, want) in cases {
+            let p = dir.path().join("rec.NPY");
+            std::fs::write(&p, bytes).unwrap();
+            let e = read(&p, &opts).unwrap_err().to_string();
+            assert!(e.contains("rec.NPY: not a readable NPY file"), "{e}");
+            assert!(e.contains(want), "{e}");
+            // Named .csv, the same text bytes read as CSV.
+            if bytes.starts_with(b"t_s") {
+                let q = dir.path().join("rec.csv");
+                std::fs::write(&q, bytes).unwrap();
+                assert!(read(&q, &opts).is_ok());
+            }
         }
     }
 

@@ -53,7 +53,16 @@ pub struct Args {
     /// Print the report as JSON (the library's `AllanReport`) instead of text.
     #[arg(long)]
     json: bool,
+    /// Most bytes of analysed NPY columns held at once (hidden: for tests of the
+    /// one-column-at-a-time path; [`COLUMNS_TOGETHER_BYTES`] by default).
+    #[arg(long, hide = true, default_value_t = COLUMNS_TOGETHER_BYTES)]
+    hold_bytes: u64,
 }
+
+/// Most bytes of analysed columns `allan` holds at once: an NPY recording whose selected
+/// columns together pass it is analysed one column at a time, the file read again for
+/// each (1 GiB: a column of 10⁸ samples is 800 MB).
+const COLUMNS_TOGETHER_BYTES: u64 = 1 << 30;
 
 pub fn run(a: Args) -> Result<()> {
     // Check every option before reading or writing anything.
@@ -72,8 +81,24 @@ pub fn run(a: Args) -> Result<()> {
         .iter()
         .map(|t| quantity(t, Dimension::Time, "s", "--taus"))
         .collect::<Result<_>>()?;
-    let mut rec =
-        crate::args::read_recording(&a.file, &options, "choose with --column NAME[,NAME…]")?;
+    const HINT: &str = "choose with --column NAME[,NAME…]";
+    // A long NPY recording whose analysed columns would not fit in memory together is read
+    // one column at a time, the file read again for each (a column's cumulative sum is
+    // computed in its own buffer, so one column is what the analysis holds).
+    let in_turn = accelsim::io::recording::npy_selection(&a.file, &options)
+        .map_err(|e| crate::args::recording_error(e, HINT))?
+        .filter(|(rows, names)| {
+            names.len() > 1 && (*rows as u64 * 8 * names.len() as u64) > a.hold_bytes
+        })
+        .map(|(_, names)| names);
+    let first_options = match &in_turn {
+        Some(names) => accelsim::io::recording::ReadOptions {
+            columns: vec![names[0].clone()],
+            ..options.clone()
+        },
+        None => options.clone(),
+    };
+    let mut rec = crate::args::read_recording(&a.file, &first_options, HINT)?;
     let factors = if taus.is_empty() {
         None
     } else {
@@ -84,19 +109,39 @@ pub fn run(a: Args) -> Result<()> {
     };
     let samples = rec.len();
     // The fit's bootstrap is the long part of a large --replicates: say so before it starts.
+    let analysed = in_turn.as_ref().map_or(rec.channels.len(), Vec::len);
     let boot = accelsim::analysis::allan::bootstrap_samples(samples, a.replicates) as f64
-        * rec.channels.len() as f64;
+        * analysed as f64;
     let boot_s = crate::limits::estimate_seconds(boot, crate::limits::cores());
     if boot_s > 10.0 {
         eprintln!(
-            "note: the fit's bootstrap simulates about {boot:.1e} samples, about {} here; lower --replicates (now {}) to shorten it",
+            "note: the fit's bootstrap simulates up to about {boot:.1e} samples, up to about {} here; lower --replicates (now {}) to shorten it",
             crate::limits::human_time(boot_s),
             a.replicates
         );
     }
     let mut columns = Vec::new();
-    // Each column is handed over, so its cumulative sum is computed in its own buffer.
-    for ch in std::mem::take(&mut rec.channels) {
+    let mut channels = std::mem::take(&mut rec.channels);
+    for k in 0..analysed {
+        // Each column is handed over, so its cumulative sum is computed in its own buffer.
+        let ch = match &in_turn {
+            Some(names) if k > 0 => {
+                let one = accelsim::io::recording::ReadOptions {
+                    columns: vec![names[k].clone()],
+                    ..options.clone()
+                };
+                let mut again = accelsim::io::recording::read(&a.file, &one)
+                    .map_err(|e| crate::args::recording_error(e, HINT))?;
+                if again.len() != samples || again.rate_hz != rec.rate_hz {
+                    return Err(anyhow!(
+                        "{}: changed while it was being read (column {} has {} samples at {} Hz, the first {samples} at {} Hz); read it again once it is complete",
+                        rec.path, names[k], again.len(), again.rate_hz, rec.rate_hz
+                    ));
+                }
+                again.channels.remove(0)
+            }
+            _ => channels.remove(0),
+        };
         let analysis = analyse_owned(
             ch.samples_mps2,
             rec.rate_hz,

@@ -376,3 +376,38 @@ fn two_samples_say_what_cannot_be_estimated() {
     );
     assert!(out.contains("K: cannot be estimated"), "{out}");
 }
+
+/// An NPY recording whose analysed columns pass the memory allowed at once is analysed one
+/// column at a time, the file read again for each: the same report as with the columns held
+/// together (here forced with the hidden `--hold-bytes`).
+#[test]
+fn columns_read_one_at_a_time_give_the_same_report() {
+    let dir = tempfile::tempdir().unwrap();
+    ok_in(
+        dir.path(),
+        &[
+            "simulate",
+            "ADXL335",
+            "--duration",
+            "30s",
+            "--rate",
+            "200Hz",
+            "-o",
+            "s.npy",
+        ],
+    );
+    let args = [
+        "allan",
+        "s.npy",
+        "--units",
+        "g",
+        "--json",
+        "--replicates",
+        "12",
+    ];
+    let together = ok_in(dir.path(), &args);
+    let in_turn = ok_in(dir.path(), &[&args[..], &["--hold-bytes", "1"]].concat());
+    assert_eq!(together, in_turn);
+    let v: serde_json::Value = serde_json::from_str(&in_turn).unwrap();
+    assert_eq!(v["columns"].as_array().unwrap().len(), 3, "{in_turn}");
+}

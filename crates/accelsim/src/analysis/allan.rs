@@ -1081,6 +1081,216 @@ fn fit_noise_samples(
     Some(fit)
 }
 
+/// A bootstrap replicate's Allan variances computed as its samples are made, in a few
+/// hundred kilobytes, for averaging factors that are powers of two (the octaves): for each
+/// factor m, the terms (S_{k+2m} − 2·S_{k+m} + S_k)² of the overlapping estimator taken at
+/// every d-th k only, d = max(1, m/16).
+///
+/// S is kept as a pyramid: level ℓ holds S at the multiples of 2^ℓ, the last
+/// [`PYRAMID_HISTORY`] of them and those of the block being made. A factor m ≥ 16 reads
+/// level log₂(m/16) at lags 16 and 32, a factor below 16 level 0 at lags m and 2m, so
+/// every term is three reads from one short buffer.
+///
+/// Why the stride costs nothing that matters: the overlapping estimator's terms at k and
+/// k + j share all but j of their m samples, so the terms between two on a grid of step
+/// m/16 add almost no information. For white noise the strided estimator's variance is
+/// the full one's within 2 % (the test `strided_avar_loses_under_two_percent_of_precision`
+/// measures it), and the bootstrap's spread, a ±11 % estimate from 40 replicates, cannot
+/// see that. It replaced a replicate written out in full (8 bytes a sample, 800 MB per
+/// thread for a 10⁸-sample record) and summed over all k at every τ: 19 passes over it.
+struct StridedReplicate {
+    /// Per level: the last [`PYRAMID_HISTORY`] values, then the current block's.
+    levels: Vec<Vec<f64>>,
+    /// Per level: values it has taken so far (the history is valid once ≥ its length).
+    taken: Vec<usize>,
+    taus: Vec<StridedTau>,
+}
+
+struct StridedTau {
+    m: usize,
+    level: usize,
+    lag: usize,
+    sum: f64,
+    terms: usize,
+}
+
+/// `out[i]` = `base` + y₀ + … + y_i, in four quarters whose running sums proceed side by
+/// side (each quarter's sum then offset by the total before it), so that the additions do
+/// not wait on each other one by one. Returns the last value (`base` if `y` is empty).
+fn running_sum(base: f64, y: &[f64], out: &mut [f64]) -> f64 {
+    let q = y.len() / 4;
+    if q == 0 {
+        let mut t = base;
+        for (o, v) in out.iter_mut().zip(y) {
+            t += v;
+            *o = t;
+        }
+        return t;
+    }
+    let mut acc = [0.0f64; 4];
+    for i in 0..q {
+        for l in 0..4 {
+            acc[l] += y[l * q + i];
+            out[l * q + i] = acc[l];
+        }
+    }
+    let mut t = base;
+    let mut offsets = [0.0; 4];
+    for l in 0..4 {
+        offsets[l] = t;
+        t += acc[l];
+    }
+    for l in 0..4 {
+        for o in &mut out[l * q..(l + 1) * q] {
+            *o += offsets[l];
+        }
+    }
+    for (o, v) in out[4 * q..].iter_mut().zip(&y[4 * q..]) {
+        t += v;
+        *o = t;
+    }
+    t
+}
+
+/// Values of S each level of [`StridedReplicate`] keeps from one block to the next: twice
+/// the longest lag, 16.
+const PYRAMID_HISTORY: usize = 32;
+
+/// Samples of a replicate made at a time (a power of two).
+const REPLICATE_CHUNK: usize = 4096;
+
+impl StridedReplicate {
+    /// The stride d of factor m (a power of two): max(1, m/16).
+    fn stride(m: usize) -> usize {
+        (m / 16).max(1)
+    }
+
+    /// Whether every factor is a power of two (what the pyramid takes).
+    fn fits(factors: &[usize]) -> bool {
+        factors.iter().all(|&m| m.is_power_of_two())
+    }
+
+    fn new(factors: &[usize]) -> StridedReplicate {
+        let taus: Vec<StridedTau> = factors
+            .iter()
+            .map(|&m| {
+                let d = Self::stride(m);
+                StridedTau {
+                    m,
+                    level: d.trailing_zeros() as usize,
+                    lag: m / d,
+                    sum: 0.0,
+                    terms: 0,
+                }
+            })
+            .collect();
+        let top = taus.iter().map(|t| t.level).max().unwrap_or(0);
+        StridedReplicate {
+            levels: vec![vec![0.0; PYRAMID_HISTORY]; top + 1],
+            taken: vec![0; top + 1],
+            taus,
+        }
+    }
+
+    /// The Allan variance at each factor (`None` where the record holds no term) of `n`
+    /// samples σ_w·ε + slow, ε the draws of `white` and slow the values of `slow` (none: 0).
+    fn run(
+        mut self,
+        n: usize,
+        sigma_w: f64,
+        mut white: crate::signal::normals::NormalStream,
+        mut slow: Option<crate::signal::noise::SlowAxis>,
+    ) -> Vec<Option<f64>> {
+        let mut y = vec![0.0; REPLICATE_CHUNK];
+        let mut extra = vec![0.0; REPLICATE_CHUNK];
+        let mut block = vec![0.0; REPLICATE_CHUNK];
+        let mut total = 0.0f64;
+        // Blocks of S on the global grid [bC, (b + 1)C): the first holds S_0 = 0.
+        let mut k0 = 0;
+        while k0 <= n {
+            let first = usize::from(k0 == 0);
+            let len = REPLICATE_CHUNK.min(n + 1 - k0);
+            let new = len - first;
+            white.fill(&mut y[..new]);
+            if let Some(axis) = slow.as_mut() {
+                axis.fill(&mut extra[..new]);
+                for (v, e) in y[..new].iter_mut().zip(&extra[..new]) {
+                    *v = sigma_w * *v + e;
+                }
+            } else {
+                for v in &mut y[..new] {
+                    *v *= sigma_w;
+                }
+            }
+            block[0] = 0.0;
+            total = running_sum(total, &y[..new], &mut block[first..len]);
+            self.push_block(k0, &block[..len]);
+            k0 += len;
+        }
+        self.taus
+            .iter()
+            .map(|t| {
+                (t.terms > 0).then(|| {
+                    let mf = t.m as f64;
+                    t.sum / (2.0 * mf * mf * t.terms as f64)
+                })
+            })
+            .collect()
+    }
+
+    /// S_{k0}, S_{k0+1}, … = `s`, `k0` a multiple of `s.len()` (a power of two) unless it
+    /// is the record's last block: each level takes those on its grid, then each factor a
+    /// term for each of its level's new values that has both lags behind it.
+    fn push_block(&mut self, k0: usize, s: &[f64]) {
+        for l in 0..self.levels.len() {
+            let step = 1usize << l;
+            // The first index ≥ k0 on the level's grid, as a position in `s`.
+            let start = k0.div_ceil(step) * step - k0;
+            let buf = &mut self.levels[l];
+            let keep = buf.len() - PYRAMID_HISTORY;
+            buf.drain(..keep);
+            if start < s.len() {
+                buf.extend(s[start..].iter().step_by(step));
+            }
+        }
+        for t in &mut self.taus {
+            let buf = &self.levels[t.level];
+            let fresh = buf.len() - PYRAMID_HISTORY;
+            let before = self.taken[t.level];
+            // New value j (0-based among all the level has taken: before + i) makes a term
+            // once j ≥ 2·lag.
+            let skip = (2 * t.lag).saturating_sub(before).min(fresh);
+            let (lag, from) = (t.lag, PYRAMID_HISTORY + skip);
+            let now = &buf[from..];
+            let mid = &buf[from - lag..buf.len() - lag];
+            let old = &buf[from - 2 * lag..buf.len() - 2 * lag];
+            // Four running sums, so that the additions do not wait on each other.
+            let mut acc = [0.0f64; 4];
+            let body = now.len() / 4 * 4;
+            for ((z, y), x) in now[..body]
+                .chunks_exact(4)
+                .zip(mid[..body].chunks_exact(4))
+                .zip(old[..body].chunks_exact(4))
+            {
+                for l in 0..4 {
+                    let e = (z[l] - (y[l] + y[l])) + x[l];
+                    acc[l] += e * e;
+                }
+            }
+            let mut tail = 0.0;
+            for ((z, y), x) in now[body..].iter().zip(&mid[body..]).zip(&old[body..]) {
+                let e = (z - (y + y)) + x;
+                tail += e * e;
+            }
+            t.sum += ((acc[0] + acc[1]) + (acc[2] + acc[3])) + tail;
+            t.terms += fresh - skip;
+        }
+        for (l, buf) in self.levels.iter().enumerate() {
+            self.taken[l] += buf.len() - PYRAMID_HISTORY;
+        }
+    }
+}
+
 /// Spread of the bootstrap replicates: (standard deviation of each square c_j, of each
 /// value √c_j, replicates).
 struct Boot {
@@ -1099,6 +1309,7 @@ fn bootstrap(
 ) -> Option<Boot> {
     use crate::model::params::SlowNoise;
     use crate::signal::noise::SlowAxis;
+    use crate::signal::normals::NormalStream;
     use crate::stream::{stream, Process};
     use rand_distr::{Distribution, StandardNormal};
     use rayon::prelude::*;
@@ -1127,9 +1338,27 @@ fn bootstrap(
         gauss_markov: (0.0, 0.0),
         random_walk_mps2_rthz: c[2].sqrt(),
     };
+    let streamed = StridedReplicate::fits(&factors);
     let results: Vec<[f64; 3]> = (0..reps as u64)
         .into_par_iter()
         .map(|b| {
+            if streamed {
+                let slow = slow
+                    .is_active()
+                    .then(|| SlowAxis::new(&slow, options.seed, b, 0, dt, sigma_w * sigma_w));
+                let white = NormalStream::new(options.seed, b, 0, Process::WhiteNoise);
+                let vars = StridedReplicate::new(&factors).run(n, sigma_w, white, slow);
+                let rp: Vec<(usize, f64, f64)> = pts
+                    .iter()
+                    .zip(vars)
+                    .filter_map(|(p, v)| v.map(|var| (p.0, p.1, var)))
+                    .filter(|p| p.2 > 0.0)
+                    .collect();
+                if rp.is_empty() {
+                    return [0.0; 3];
+                }
+                return raw_fit_with(&rp, samples, deficit).c;
+            }
             let mut rng = stream(options.seed, b, 0, Process::WhiteNoise);
             let mut y: Vec<f64> = (0..n)
                 .map(|_| {
@@ -1733,6 +1962,154 @@ mod tests {
         let want = (1.5 * (n - 1.0) - 2.0 * (n - 2.0) / n) * 4.0 / 9.0;
         assert_eq!(edf(NoiseType::WhiteFm, m, 1), want);
         assert_eq!(edf(NoiseType::RandomWalkFm, 2, 1), 1.0);
+    }
+
+    /// S_0 = 0, S_k = Σ_{i<k} y_i, not mean-removed (as a replicate makes it).
+    fn plain_cumsum(y: &[f64]) -> Vec<f64> {
+        std::iter::once(0.0)
+            .chain(y.iter().scan(0.0, |t, v| {
+                *t += v;
+                Some(*t)
+            }))
+            .collect()
+    }
+
+    #[test]
+    fn strided_replicate_is_the_overlapping_estimator_on_its_grid() {
+        use crate::signal::normals::NormalStream;
+        let n = 50_000;
+        let mut y = vec![0.0; n];
+        NormalStream::from_key(5).fill(&mut y);
+        // A mean and a slope of the mean: the second differences do not see the first.
+        for (i, v) in y.iter_mut().enumerate() {
+            *v = 2.0 + 0.3 * *v + 1e-6 * i as f64;
+        }
+        let factors = [1usize, 2, 8, 16, 32, 64, 128, 1024, 4096, 16_384];
+        let s = plain_cumsum(&y);
+        // Fed in uneven pieces: the grid is global, not per piece.
+        let mut rep = StridedReplicate::new(&factors);
+        let mut k = 0;
+        for piece in s.chunks(1024) {
+            rep.push_block(k, piece);
+            k += piece.len();
+        }
+        let full = oavar_many(&cumulative_sum(&y), &factors);
+        for (t, (&m, f)) in rep.taus.iter().zip(factors.iter().zip(&full)) {
+            let d = StridedReplicate::stride(m);
+            assert_eq!(t.lag * d, m);
+            assert!(d == 1 || d == m / 16, "m {m}: stride {d}");
+            // The strided sum written out.
+            let grid: Vec<usize> = (0..=n - 2 * m).step_by(d).collect();
+            let direct: f64 = grid
+                .iter()
+                .map(|&k| (s[k + 2 * m] - 2.0 * s[k + m] + s[k]).powi(2))
+                .sum::<f64>()
+                / (2.0 * (m * m) as f64 * grid.len() as f64);
+            assert_eq!(t.terms, grid.len(), "m {m}");
+            let got = t.sum / (2.0 * (m * m) as f64 * t.terms as f64);
+            assert!(
+                (got / direct - 1.0).abs() < 1e-9,
+                "m {m}: {got} vs {direct}"
+            );
+            if d == 1 {
+                // On every k it is the overlapping estimator itself.
+                let (v, terms) = f.unwrap();
+                assert_eq!(terms, t.terms);
+                assert!((got / v - 1.0).abs() < 1e-9, "m {m}: {got} vs {v}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_streamed_replicate_is_its_samples_pushed_at_once() {
+        use crate::signal::normals::NormalStream;
+        // Lengths around the block: a partial last block, an exact one, a tiny record.
+        for n in [
+            3 * REPLICATE_CHUNK + 917,
+            2 * REPLICATE_CHUNK - 1,
+            2 * REPLICATE_CHUNK,
+            70,
+        ] {
+            let factors = [1usize, 4, 16, 64, 1024];
+            let sigma = 0.7;
+            let got =
+                StridedReplicate::new(&factors).run(n, sigma, NormalStream::from_key(9), None);
+            let mut y = vec![0.0; n];
+            NormalStream::from_key(9).fill(&mut y);
+            y.iter_mut().for_each(|v| *v *= sigma);
+            let mut rep = StridedReplicate::new(&factors);
+            rep.push_block(0, &plain_cumsum(&y));
+            for (t, g) in rep.taus.iter().zip(&got) {
+                let want =
+                    (t.terms > 0).then(|| t.sum / (2.0 * (t.m * t.m) as f64 * t.terms as f64));
+                match (g, want) {
+                    (Some(a), Some(b)) => {
+                        assert!((a / b - 1.0).abs() < 1e-9, "n {n}, m {}: {a} vs {b}", t.m)
+                    }
+                    (a, b) => assert_eq!(a.is_some(), b.is_some(), "n {n}, m {}", t.m),
+                }
+            }
+        }
+        // The quarters' running sums against one running sum.
+        for len in [0usize, 3, 4, 4096, 4099] {
+            let y: Vec<f64> = (0..len).map(|i| ((i * 7919) % 101) as f64 - 50.3).collect();
+            let mut out = vec![0.0; len];
+            let last = running_sum(2.5, &y, &mut out);
+            let mut t = 2.5;
+            for (o, v) in out.iter().zip(&y) {
+                t += v;
+                assert!((o - t).abs() <= 1e-9 * t.abs().max(1.0), "len {len}");
+            }
+            assert!((last - t).abs() <= 1e-9 * t.abs().max(1.0));
+        }
+    }
+
+    /// The strided estimator's variance against the overlapping one's, over R = 400 white
+    /// records of 2¹⁴ samples at m = 64 and 256 (strides 4 and 16): at most 2 % larger,
+    /// checked at 3 jackknife standard errors of the ratio (which the test also requires
+    /// to be below 1 %, so that the check can fail).
+    #[test]
+    fn strided_avar_loses_under_two_percent_of_precision() {
+        use crate::signal::normals::NormalStream;
+        let (records, n) = (400, 1 << 14);
+        for m in [64usize, 256] {
+            let mut pairs = Vec::with_capacity(records);
+            let mut y = vec![0.0; n];
+            for r in 0..records {
+                NormalStream::from_key(1000 + r as u64).fill(&mut y);
+                let full = oavar_many(&cumulative_sum(&y), &[m])[0].unwrap().0;
+                let mut rep = StridedReplicate::new(&[m]);
+                rep.push_block(0, &plain_cumsum(&y));
+                let t = &rep.taus[0];
+                pairs.push((t.sum / (2.0 * (m * m) as f64 * t.terms as f64), full));
+            }
+            let ratio = |p: &[(f64, f64)]| {
+                let var = |f: &dyn Fn(&(f64, f64)) -> f64| {
+                    let k = p.len() as f64;
+                    let mean = p.iter().map(f).sum::<f64>() / k;
+                    p.iter().map(|x| (f(x) - mean).powi(2)).sum::<f64>() / (k - 1.0)
+                };
+                var(&|x| x.0) / var(&|x| x.1)
+            };
+            let all = ratio(&pairs);
+            let loo: Vec<f64> = (0..records)
+                .map(|i| {
+                    let mut p = pairs.clone();
+                    p.remove(i);
+                    ratio(&p)
+                })
+                .collect();
+            let mean = loo.iter().sum::<f64>() / records as f64;
+            let se = ((records - 1) as f64 / records as f64
+                * loo.iter().map(|r| (r - mean).powi(2)).sum::<f64>())
+            .sqrt();
+            eprintln!(
+                "m {m}, stride {}: variance ratio {all:.4} ± {se:.4}",
+                StridedReplicate::stride(m)
+            );
+            assert!(se < 0.01, "m {m}: ratio's standard error {se}");
+            assert!(all < 1.02 + 3.0 * se, "m {m}: ratio {all} ± {se}");
+        }
     }
 
     #[test]

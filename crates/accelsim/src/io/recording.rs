@@ -819,6 +819,40 @@ fn read_npy_pass(
     cols_read.finish()
 }
 
+/// The rows of an NPY recording and the names of the columns [`read`] would select from it
+/// under `opts` (the analysed ones, not the time column), from its header alone; `None`
+/// for a file that is not NPY. Lets a caller that needs one column at a time (a long
+/// recording whose selected columns would not fit in memory together) read them in turn.
+pub fn npy_selection(
+    path: &Path,
+    opts: &ReadOptions,
+) -> Result<Option<(usize, Vec<String>)>, RecordingError> {
+    let name = path.display().to_string();
+    let mut head = [0u8; 6];
+    let got = {
+        let mut f = crate::files::open_capped(path, crate::files::NPY_RECORDING_LIMIT).map_err(
+            |source| RecordingError::Io {
+                path: name.clone(),
+                source,
+            },
+        )?;
+        read_full(&mut f, &mut head).map_err(|source| RecordingError::Io {
+            path: name.clone(),
+            source,
+        })?
+    };
+    if &head[..got] != b"\x93NUMPY" {
+        return Ok(None);
+    }
+    let (_, _, rows, cols) = npy_open(path, &name)?;
+    let columns: Vec<String> = (0..cols).map(|c| c.to_string()).collect();
+    let (idx, _) = wanted(&columns, opts, &name)?;
+    Ok(Some((
+        rows,
+        idx.into_iter().map(|i| columns[i].clone()).collect(),
+    )))
+}
+
 /// Opens an NPY file and reads its header: the file positioned after what was read, the
 /// data bytes read with the header, and the shape (rows, columns).
 fn npy_open(

@@ -1641,10 +1641,11 @@ impl NpyStream {
             checked: None,
         };
         // What the first pass will find if it succeeds: the rate from the time column's
-        // first and last values (as the reader computes it), the units' notes.
+        // first and last values (as the reader computes it), the units' notes. The time
+        // column is the one named, or, by default, column 0 of accelsim's own layout.
         let rate = match (&opts.rate, time) {
             (RateSpec::Hz(hz), _) if hz.is_finite() && *hz > 0.0 => Some((*hz, "given".into())),
-            (RateSpec::TimeColumn(_), Some(t)) => s.rate_from_ends(t, &columns[t]),
+            (RateSpec::TimeColumn(_) | RateSpec::Auto, Some(t)) => s.rate_from_ends(t, &columns[t]),
             _ => None,
         };
         if let (Some((rate_hz, rate_source)), Ok(units)) =
@@ -2148,6 +2149,18 @@ mod tests {
         c.extend(std::iter::repeat_n(0u8, rows * 3 * 8));
         let e = read_bytes(&c, "y.npy", &opts).unwrap_err();
         assert!(matches!(e, RecordingError::NoDefaultColumn { .. }), "{e}");
+        // Streamed, the rate is known from column 0's ends before any pass (a caller that
+        // needs it first would otherwise read the whole file once more), and is the reader's.
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("x.npy");
+        std::fs::write(&path, &b).unwrap();
+        let s = NpyStream::open(&path, &opts).unwrap();
+        let info = s.info().expect("known before the first pass");
+        assert_eq!(
+            (info.rate_hz, info.rate_source.as_str()),
+            (50.0, "column 0")
+        );
+        assert_eq!(info.channels, ["ax", "ay", "az"]);
     }
 
     #[test]

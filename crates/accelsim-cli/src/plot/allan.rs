@@ -57,9 +57,18 @@ fn log_tick(v: f64) -> String {
 /// A fitted component line: key, colour, σ(τ).
 type Part<'a> = (&'static str, RGBColor, Box<dyn Fn(f64) -> f64 + 'a>);
 
+/// Width the legend box takes, pixels (its longest line, the slope guides', and markers).
+const LEGEND_PX: f64 = 480.0;
+
 /// The plotted ranges (τ in s, σ in µg) over every point, band and fitted floor, with
-/// room at the top for a legend of `entries` lines on a plot `plot_px` pixels high.
-fn ranges(results: &[AllanColumn], entries: usize, plot_px: f64) -> Result<(f64, f64, f64, f64)> {
+/// room at the top right for a legend of `entries` lines on a plot `plot_px` = (width,
+/// height) pixels: the top is raised only as far as the data under the legend's corner
+/// (the right [`LEGEND_PX`] of the width) needs, not above the highest point anywhere.
+fn ranges(
+    results: &[AllanColumn],
+    entries: usize,
+    plot_px: (f64, f64),
+) -> Result<(f64, f64, f64, f64)> {
     let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, 0.0f64, f64::INFINITY, 0.0f64);
     for r in results {
         for p in &r.analysis.points {
@@ -87,10 +96,36 @@ fn ranges(results: &[AllanColumn], entries: usize, plot_px: f64) -> Result<(f64,
     let (x0, x1) = (x0 / 1.4, x1 * 1.4);
     // Below the data: room for the slope guides.
     let (y0, y1) = (y0 * UG / 4.0, y1 * UG * 1.6);
-    // The legend's share of the (log) height, kept free above the data.
-    let f = ((20.0 * entries as f64 + 16.0) / plot_px).min(0.6);
-    let y1 = y1 * (y1 / y0).powf(f / (1.0 - f));
-    Ok((x0, x1, y0, y1))
+    // The legend's share of the (log) height and width, in the upper right corner.
+    let f = ((20.0 * entries as f64 + 16.0) / plot_px.1).min(0.6);
+    let w = (LEGEND_PX / plot_px.0).min(1.0);
+    let x_cut = x0 * (x1 / x0).powf(1.0 - w);
+    // The highest the data reach under the legend: points, bands and the fits (up to the
+    // right edge, where a random walk rises).
+    let mut under = 0.0f64;
+    for r in results {
+        for p in r.analysis.points.iter().filter(|p| p.tau_s >= x_cut) {
+            if p.adev > 0.0 {
+                under = under.max(p.ci_high.min(p.adev * 20.0));
+            }
+        }
+        if let Some(fit) = &r.analysis.fit {
+            for t in r.analysis.points.iter().map(|p| p.tau_s).chain([x1]) {
+                if t >= x_cut {
+                    under = under.max(fit.adev(t));
+                }
+            }
+        }
+    }
+    // The top such that the data under the legend stay below its box: in log height,
+    // ln y_under ≤ ln y1 − f·(ln y1 − ln y0).
+    let under = under * UG * 1.6;
+    let needed = if under > 0.0 {
+        ((under.ln() - f * y0.ln()) / (1.0 - f)).exp()
+    } else {
+        y1
+    };
+    Ok((x0, x1, y0, y1.max(needed)))
 }
 
 /// Legend lines: per column band, points and fit; the fit's components for one column;
@@ -135,7 +170,9 @@ where
             ("sans-serif", 24).into_font().style(FontStyle::Bold),
         )
         .map_err(err)?;
-    let plot_px = root.dim_in_pixel().1 as f64 - 56.0 - 32.0;
+    let (width, height) = root.dim_in_pixel();
+    // Less the label areas (90 px left, 56 px below) and the margins (16 px each side).
+    let plot_px = (width as f64 - 90.0 - 32.0, height as f64 - 56.0 - 32.0);
     let (x0, x1, y0, y1) = ranges(results, legend_entries(results), plot_px)?;
     let mut chart = ChartBuilder::on(&root)
         .margin(16)
@@ -360,6 +397,64 @@ where
 
 #[cfg(test)]
 mod tests {
+    use accelsim::analysis::allan::{analyse_owned, FitOptions, DEFAULT_CONFIDENCE};
+    use accelsim::analysis::allan_report::AllanColumn;
+
+    /// A record of white noise (σ per sample, m/s²) and, with `walk`, a random walk, at
+    /// 100 Hz, analysed at the octaves.
+    fn column(walk: f64) -> AllanColumn {
+        let mut y = vec![0.0; 200_000];
+        accelsim::signal::normals::NormalStream::from_key(3).fill(&mut y);
+        let mut b = 0.0;
+        for v in &mut y {
+            b += walk * *v * 0.3;
+            *v = 0.02 * *v + b;
+        }
+        let options = FitOptions {
+            replicates: 0,
+            ..FitOptions::default()
+        };
+        let a = analyse_owned(y, 100.0, None, DEFAULT_CONFIDENCE, &options).unwrap();
+        AllanColumn::new("az".into(), a)
+    }
+
+    #[test]
+    fn the_legend_takes_room_only_where_the_data_reach_under_it() {
+        let plot = (978.0, 672.0);
+        for (walk, raised) in [(0.0, false), (2e-4, true)] {
+            let col = column(walk);
+            let entries = super::legend_entries(std::slice::from_ref(&col));
+            let (x0, x1, y0, y1) =
+                super::ranges(std::slice::from_ref(&col), entries, plot).unwrap();
+            let top = col
+                .analysis
+                .points
+                .iter()
+                .map(|p| p.ci_high.min(p.adev * 20.0))
+                .fold(0.0f64, f64::max)
+                * super::UG
+                * 1.6;
+            // A falling ADEV leaves the upper right free: no room added above the data.
+            assert_eq!(
+                y1 > top * 1.0001,
+                raised,
+                "walk {walk}: top {y1} against {top}"
+            );
+            // Under the legend's box (the right LEGEND_PX, the top f of the log height),
+            // no point or band.
+            let f = (20.0 * entries as f64 + 16.0) / plot.1;
+            let x_cut = x0 * (x1 / x0).powf(1.0 - super::LEGEND_PX / plot.0);
+            let floor = (y1.ln() - f * (y1.ln() - y0.ln())).exp();
+            for p in col.analysis.points.iter().filter(|p| p.tau_s >= x_cut) {
+                assert!(
+                    p.ci_high.min(p.adev * 20.0) * super::UG < floor,
+                    "walk {walk}, τ {}",
+                    p.tau_s
+                );
+            }
+        }
+    }
+
     #[test]
     fn log_ticks_are_plain_or_powers_of_ten_never_both_kinds_of_number() {
         let t = super::log_tick;

@@ -1310,8 +1310,7 @@ fn bootstrap(
     use crate::model::params::SlowNoise;
     use crate::signal::noise::SlowAxis;
     use crate::signal::normals::NormalStream;
-    use crate::stream::{stream, Process};
-    use rand_distr::{Distribution, StandardNormal};
+    use crate::stream::Process;
     use rayon::prelude::*;
     let m_min = pts.iter().map(|p| p.0).min()?;
     let mut r = 1usize;
@@ -1338,48 +1337,39 @@ fn bootstrap(
         gauss_markov: (0.0, 0.0),
         random_walk_mps2_rthz: c[2].sqrt(),
     };
+    // Octave factors: each replicate analysed as it is made; other lists: written out and
+    // summed at every start. The same model and draws either way.
     let streamed = StridedReplicate::fits(&factors);
     let results: Vec<[f64; 3]> = (0..reps as u64)
         .into_par_iter()
         .map(|b| {
-            if streamed {
-                let slow = slow
-                    .is_active()
-                    .then(|| SlowAxis::new(&slow, options.seed, b, 0, dt, sigma_w * sigma_w));
-                let white = NormalStream::new(options.seed, b, 0, Process::WhiteNoise);
-                let vars = StridedReplicate::new(&factors).run(n, sigma_w, white, slow);
-                let rp: Vec<(usize, f64, f64)> = pts
-                    .iter()
-                    .zip(vars)
-                    .filter_map(|(p, v)| v.map(|var| (p.0, p.1, var)))
-                    .filter(|p| p.2 > 0.0)
-                    .collect();
-                if rp.is_empty() {
-                    return [0.0; 3];
+            let mut white = NormalStream::new(options.seed, b, 0, Process::WhiteNoise);
+            let mut slow = slow
+                .is_active()
+                .then(|| SlowAxis::new(&slow, options.seed, b, 0, dt, sigma_w * sigma_w));
+            let vars: Vec<Option<f64>> = if streamed {
+                StridedReplicate::new(&factors).run(n, sigma_w, white, slow)
+            } else {
+                let mut y = vec![0.0; n];
+                white.fill(&mut y);
+                y.iter_mut().for_each(|v| *v *= sigma_w);
+                if let Some(ax) = slow.as_mut() {
+                    let mut s = vec![0.0; n];
+                    ax.fill(&mut s);
+                    for (v, w) in y.iter_mut().zip(&s) {
+                        *v += w;
+                    }
                 }
-                return raw_fit_with(&rp, samples, deficit).c;
-            }
-            let mut rng = stream(options.seed, b, 0, Process::WhiteNoise);
-            let mut y: Vec<f64> = (0..n)
-                .map(|_| {
-                    sigma_w
-                        * <StandardNormal as Distribution<f64>>::sample(&StandardNormal, &mut rng)
-                })
-                .collect();
-            if slow.is_active() {
-                let mut ax = SlowAxis::new(&slow, options.seed, b, 0, dt, sigma_w * sigma_w);
-                let mut s = vec![0.0; n];
-                ax.fill(&mut s);
-                for (v, w) in y.iter_mut().zip(&s) {
-                    *v += w;
-                }
-            }
-            cumulative_sum_in_place(&mut y);
-            let vars = oavar_many(&y, &factors);
+                cumulative_sum_in_place(&mut y);
+                oavar_many(&y, &factors)
+                    .into_iter()
+                    .map(|v| v.map(|(var, _)| var))
+                    .collect()
+            };
             let rp: Vec<(usize, f64, f64)> = pts
                 .iter()
                 .zip(vars)
-                .filter_map(|(p, v)| v.map(|(var, _)| (p.0, p.1, var)))
+                .filter_map(|(p, v)| v.map(|var| (p.0, p.1, var)))
                 .filter(|p| p.2 > 0.0)
                 .collect();
             if rp.is_empty() {

@@ -109,7 +109,7 @@ pub const DEFAULT_CONFIDENCE: f64 = 0.682_689_492_137_085_9;
 #[non_exhaustive]
 pub enum AllanError {
     /// Sample rate not a positive finite number.
-    #[error("sample rate {0} Hz: must be a positive finite number of Hz")]
+    #[error("sample rate {0:e} Hz: valid 1e-6 … 1e9 Hz")]
     Rate(f64),
     /// Too few samples.
     #[error("{0} samples: an Allan deviation needs at least 2 (τ = 1/f_s needs one pair)")]
@@ -494,7 +494,8 @@ pub fn factors_for_taus(
 }
 
 fn check_rate(rate_hz: f64) -> Result<(), AllanError> {
-    if rate_hz.is_finite() && rate_hz > 0.0 {
+    let (lo, hi) = crate::io::recording::RATE_RANGE_HZ;
+    if (lo..=hi).contains(&rate_hz) {
         Ok(())
     } else {
         Err(AllanError::Rate(rate_hz))

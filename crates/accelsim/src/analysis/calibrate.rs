@@ -177,7 +177,7 @@ pub type Matrix9 = SMatrix<f64, PARAMETERS, PARAMETERS>;
 #[non_exhaustive]
 pub enum CalibError {
     /// Sample rate not a positive finite number.
-    #[error("sample rate {0} Hz: must be a positive finite number of Hz")]
+    #[error("sample rate {0:e} Hz: valid 1e-6 … 1e9 Hz")]
     Rate(f64),
     /// Window too short or longer than the record.
     #[error("still-detection window {window_s} s = {samples} samples at {rate_hz} Hz: must hold at least {MIN_WINDOW_SAMPLES} samples and at most the record's {record} samples")]
@@ -475,7 +475,8 @@ const BLOCK: usize = 4096;
 
 /// The window length L in samples, after the checks of [`detect_still`] (in its order).
 fn still_window(n: usize, rate_hz: f64, opts: &StillOptions) -> Result<usize, CalibError> {
-    if !(rate_hz.is_finite() && rate_hz > 0.0) {
+    let (lo, hi) = crate::io::recording::RATE_RANGE_HZ;
+    if !(lo..=hi).contains(&rate_hz) {
         return Err(CalibError::Rate(rate_hz));
     }
     if !(opts.threshold_factor.is_finite() && opts.threshold_factor > 1.0) {

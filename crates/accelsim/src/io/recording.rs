@@ -316,7 +316,7 @@ pub enum RecordingError {
         median: f64,
     },
     /// The rate is not a positive finite number.
-    #[error("{path}: sample rate {value} Hz ({from}): must be a positive finite number of Hz")]
+    #[error("{path}: sample rate {value} Hz ({from}): valid 1e-6 … 1e9 Hz")]
     Rate {
         /// File.
         path: String,
@@ -1324,15 +1324,51 @@ fn assemble(mut t: Table, path: &str, opts: &ReadOptions) -> Result<Recording, R
     })
 }
 
+/// Sample rates a recording may have, Hz: from one sample in 11.6 days to 1 GHz. Beyond
+/// them no accelerometer log lies, and the analyses' arithmetic (τ = m/f_s, the fit's
+/// powers of τ) overflows: a rate of 10³⁰⁰ Hz had `allan` loop without end.
+pub const RATE_RANGE_HZ: (f64, f64) = (1e-6, 1e9);
+
+/// [`rate_of_any`] within [`RATE_RANGE_HZ`].
+fn rate_of(t: &Table, opts: &ReadOptions, path: &str) -> Result<(f64, String), RecordingError> {
+    let (rate, source) = rate_of_any(t, opts, path)?;
+    check_rate(rate, &source, path)?;
+    Ok((rate, source))
+}
+
+/// A rate outside [`RATE_RANGE_HZ`] refused, naming where it came from.
+fn check_rate(rate: f64, source: &str, path: &str) -> Result<(), RecordingError> {
+    let (lo, hi) = RATE_RANGE_HZ;
+    if (lo..=hi).contains(&rate) {
+        return Ok(());
+    }
+    Err(RecordingError::Rate {
+        path: path.to_string(),
+        value: short_number(rate),
+        from: source.to_string(),
+    })
+}
+
+/// `x` as `Display` writes it where that is short, else in exponent form (10³⁰⁰ is not
+/// written out in 301 digits).
+fn short_number(x: f64) -> String {
+    let plain = x.to_string();
+    if plain.len() <= 12 {
+        plain
+    } else {
+        format!("{x:e}")
+    }
+}
+
 /// The sample rate and where it came from: given, metadata (checked against a `t_s`
 /// column) or the time column.
-fn rate_of(t: &Table, opts: &ReadOptions, path: &str) -> Result<(f64, String), RecordingError> {
+fn rate_of_any(t: &Table, opts: &ReadOptions, path: &str) -> Result<(f64, String), RecordingError> {
     Ok(match &opts.rate {
         RateSpec::Hz(hz) => {
             if !(hz.is_finite() && *hz > 0.0) {
                 return Err(RecordingError::Rate {
                     path: path.to_string(),
-                    value: hz.to_string(),
+                    value: short_number(*hz),
                     from: "given".into(),
                 });
             }
@@ -1488,7 +1524,7 @@ fn rate_from_span(
         // Time steps so small (e.g. subnormal) that 1/Δt overflows.
         return Err(RecordingError::Rate {
             path: path.to_string(),
-            value: rate.to_string(),
+            value: short_number(rate),
             from: format!("column {name}"),
         });
     }
@@ -1648,6 +1684,8 @@ impl NpyStream {
             (RateSpec::TimeColumn(_) | RateSpec::Auto, Some(t)) => s.rate_from_ends(t, &columns[t]),
             _ => None,
         };
+        // A rate out of range is left to the first pass, which refuses it.
+        let rate = rate.filter(|(hz, source)| check_rate(*hz, source, &s.name).is_ok());
         if let (Some((rate_hz, rate_source)), Ok(units)) =
             (rate, units.into_iter().collect::<Result<Vec<_>, _>>())
         {

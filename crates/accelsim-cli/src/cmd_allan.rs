@@ -75,6 +75,12 @@ pub fn run(a: Args) -> Result<()> {
     if let Some(p) = &a.plot {
         plan.output("--plot", p, &["png", "svg"])?;
     }
+    if a.replicates == 1 {
+        anyhow::bail!(
+            "--replicates 1: a spread needs at least 2 replicates; give 0 (no bootstrap: the EDF-weighted covariance) or 2 and more (default {})",
+            accelsim::analysis::allan::DEFAULT_REPLICATES
+        );
+    }
     let options = a.input.options(&a.column)?;
     let taus: Vec<f64> = a
         .taus
@@ -98,7 +104,22 @@ pub fn run(a: Args) -> Result<()> {
         },
         None => options.clone(),
     };
+    // Read more than once, the file must stay as it was between the reads.
+    let stamp = || {
+        std::fs::metadata(&a.file)
+            .ok()
+            .map(|m| (m.len(), m.modified().ok()))
+    };
+    let opened = stamp();
     let mut rec = crate::args::read_recording(&a.file, &first_options, HINT)?;
+    let unchanged = |rec_path: &str| -> Result<()> {
+        match stamp() {
+            now if now == opened => Ok(()),
+            _ => Err(anyhow!(
+                "{rec_path}: changed while it was being read (its size or modification time moved between the reads of its columns); read it again once it is complete"
+            )),
+        }
+    };
     let factors = if taus.is_empty() {
         None
     } else {
@@ -112,7 +133,8 @@ pub fn run(a: Args) -> Result<()> {
     let analysed = in_turn.as_ref().map_or(rec.channels.len(), Vec::len);
     let boot = accelsim::analysis::allan::bootstrap_samples(samples, a.replicates) as f64
         * analysed as f64;
-    let boot_s = crate::limits::estimate_seconds(boot, crate::limits::cores());
+    let boot_s = boot
+        / (crate::limits::BOOTSTRAP_SAMPLES_PER_SECOND_PER_THREAD * crate::limits::cores() as f64);
     if boot_s > 10.0 {
         eprintln!(
             "note: the fit's bootstrap simulates up to about {boot:.1e} samples, up to about {} here; lower --replicates (now {}) to shorten it",
@@ -126,6 +148,7 @@ pub fn run(a: Args) -> Result<()> {
         // Each column is handed over, so its cumulative sum is computed in its own buffer.
         let ch = match &in_turn {
             Some(names) if k > 0 => {
+                unchanged(&rec.path)?;
                 let one = accelsim::io::recording::ReadOptions {
                     columns: vec![names[k].clone()],
                     ..options.clone()
@@ -154,6 +177,10 @@ pub fn run(a: Args) -> Result<()> {
         )
         .map_err(|e| anyhow!("{}: column {}: {e}", rec.path, ch.name))?;
         columns.push(AllanColumn::new(ch.name.clone(), analysis));
+    }
+    if in_turn.is_some() {
+        // The last column's read, too, was of the file as first read.
+        unchanged(&rec.path)?;
     }
     let report = AllanReport {
         path: rec.path.clone(),

@@ -411,3 +411,71 @@ fn columns_read_one_at_a_time_give_the_same_report() {
     let v: serde_json::Value = serde_json::from_str(&in_turn).unwrap();
     assert_eq!(v["columns"].as_array().unwrap().len(), 3, "{in_turn}");
 }
+
+/// A recording given through a FIFO (or `<(…)`) can be read only once: it is read whole,
+/// then parsed as the file would be, CSV or NPY (it was misread as a file opened twice, its
+/// first bytes gone to the format probe).
+#[cfg(unix)]
+#[test]
+fn a_recording_through_a_fifo_reads_as_the_file() {
+    let dir = tempfile::tempdir().unwrap();
+    for f in ["s.csv", "s.npy"] {
+        ok_in(
+            dir.path(),
+            &[
+                "simulate",
+                "ADXL335",
+                "--duration",
+                "20s",
+                "--rate",
+                "100Hz",
+                "-o",
+                f,
+            ],
+        );
+        let fifo = dir.path().join(format!("fifo-{f}"));
+        assert!(std::process::Command::new("mkfifo")
+            .arg(&fifo)
+            .status()
+            .unwrap()
+            .success());
+        let bytes = fs::read(dir.path().join(f)).unwrap();
+        let writer = {
+            let fifo = fifo.clone();
+            std::thread::spawn(move || fs::write(fifo, bytes))
+        };
+        let args = |name: &str| {
+            let mut a = vec![
+                "allan".to_string(),
+                name.to_string(),
+                "--replicates".into(),
+                "0".into(),
+            ];
+            if name.ends_with("npy") {
+                a.extend(["--units".into(), "g".into()]);
+            }
+            a
+        };
+        let via_fifo = args(&format!("fifo-{f}"));
+        let piped = ok_in(
+            dir.path(),
+            &via_fifo.iter().map(String::as_str).collect::<Vec<_>>(),
+        );
+        writer.join().unwrap().unwrap();
+        let direct = args(f);
+        let file = ok_in(
+            dir.path(),
+            &direct.iter().map(String::as_str).collect::<Vec<_>>(),
+        );
+        assert_eq!(
+            number_after(&piped, NU_LABEL),
+            number_after(&file, NU_LABEL),
+            "{f}"
+        );
+        assert_eq!(
+            piped.replace(&format!("fifo-{f}"), f),
+            file,
+            "{f}: the same report"
+        );
+    }
+}

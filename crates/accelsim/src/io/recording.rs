@@ -370,6 +370,16 @@ pub fn read(path: &Path, opts: &ReadOptions) -> Result<Recording, RecordingError
         path: name.clone(),
         source,
     };
+    // A pipe or FIFO can be read only once: whole, into memory (up to the CSV cap), then
+    // parsed as a file would be.
+    let regular = std::fs::metadata(path).is_ok_and(|m| m.is_file());
+    if !regular {
+        let mut f =
+            crate::files::open_capped(path, crate::files::RECORDING_LIMIT).map_err(io_err)?;
+        let mut bytes = Vec::new();
+        f.read_to_end(&mut bytes).map_err(io_err)?;
+        return read_bytes(&bytes, &name, opts);
+    }
     // The first bytes: NPY's magic string (6 bytes), and enough more to quote in an error.
     let mut head = [0u8; 16];
     let (is_npy, got) = {
@@ -828,6 +838,10 @@ pub fn npy_selection(
     opts: &ReadOptions,
 ) -> Result<Option<(usize, Vec<String>)>, RecordingError> {
     let name = path.display().to_string();
+    if !std::fs::metadata(path).is_ok_and(|m| m.is_file()) {
+        // A pipe is read once, by [`read`]; a missing file is its error to give.
+        return Ok(None);
+    }
     let mut head = [0u8; 6];
     let got = {
         let mut f = crate::files::open_capped(path, crate::files::NPY_RECORDING_LIMIT).map_err(

@@ -23,12 +23,18 @@ set -euo pipefail
 trap 'rc=$?; echo "gnss_ins_sim.sh: FAILED (exit $rc) at line $LINENO: $BASH_COMMAND" >&2; exit $rc' ERR
 set -E
 
-cd "$(dirname "${BASH_SOURCE[0]}")/.."
-source bench/lib.sh
-if [ -z "${GNSS_INS_SIM:-}" ] || [ ! -d "$GNSS_INS_SIM/gnss_ins_sim" ]; then
+if [ -z "${GNSS_INS_SIM:-}" ]; then
     echo "gnss_ins_sim.sh: set GNSS_INS_SIM to a gnss-ins-sim checkout (a folder holding gnss_ins_sim/)" >&2
     exit 2
 fi
+if [ ! -d "$GNSS_INS_SIM/gnss_ins_sim" ]; then
+    echo "gnss_ins_sim.sh: GNSS_INS_SIM=$GNSS_INS_SIM holds no gnss_ins_sim/ package folder" >&2
+    exit 2
+fi
+# A relative path is taken from where the script was started, before it moves to the root.
+GNSS_INS_SIM=$(cd "$GNSS_INS_SIM" && pwd)
+cd "$(dirname "${BASH_SOURCE[0]}")/.."
+source bench/lib.sh
 REPS=${REPS:-3}
 VENV=${VENV:-/tmp/accelsim-gis-venv}
 if [ -z "${GIS_PY:-}" ]; then

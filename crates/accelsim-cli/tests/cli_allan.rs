@@ -479,3 +479,44 @@ fn a_recording_through_a_fifo_reads_as_the_file() {
         );
     }
 }
+
+/// Four τ, one of them inside the output filter's reach, cannot show the low-pass the fit
+/// would leave out: the model misses them by far (χ² in the tens of thousands), and the
+/// report says so; the octaves of the same record fit, with no such warning.
+#[test]
+fn a_fit_that_misses_its_points_is_flagged() {
+    let dir = tempfile::tempdir().unwrap();
+    ok_in(
+        dir.path(),
+        &[
+            "simulate",
+            "ADXL335",
+            "--duration",
+            "120s",
+            "--rate",
+            "1kHz",
+            "-o",
+            "s.npy",
+        ],
+    );
+    let common = [
+        "allan",
+        "s.npy",
+        "--units",
+        "g",
+        "--column",
+        "1",
+        "--replicates",
+        "0",
+    ];
+    let few = ok_in(
+        dir.path(),
+        &[&common[..], &["--taus", "0.003,0.017,0.5,7s"]].concat(),
+    );
+    assert!(
+        few.contains("warning: the model does not fit these τ"),
+        "{few}"
+    );
+    let octaves = ok_in(dir.path(), &common);
+    assert!(!octaves.contains("does not fit"), "{octaves}");
+}

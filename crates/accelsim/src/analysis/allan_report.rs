@@ -82,8 +82,26 @@ fn warnings(f: &NoiseFit) -> Vec<String> {
             sig(f.tau0_white_ratio, 2)
         ));
     }
+    // The weighted residuals of a model that fits sum to about one per point, less where
+    // neighbouring τ share data (0.2 … 0.9 per point in simulated and real records); far
+    // above χ²'s 99.9 % point for as many degrees of freedom as points, it does not fit.
+    let k = f.points as f64;
+    if f.points > 0 && f.chi2 > crate::analysis::allan::chi2_quantile(POOR_FIT_QUANTILE, k) {
+        w.push(format!(
+            "the model does not fit these τ: χ² = {} over {} points, above {}, the {} % point of χ² with {} degrees of freedom; the terms it reports are not to be trusted (fit more τ — the octaves, by default — or a longer record)",
+            sig(f.chi2, 3),
+            f.points,
+            sig(crate::analysis::allan::chi2_quantile(POOR_FIT_QUANTILE, k), 3),
+            100.0 * POOR_FIT_QUANTILE,
+            f.points
+        ));
+    }
     w
 }
+
+/// Quantile of χ² (with as many degrees of freedom as fitted points) above which the fit's
+/// weighted residuals say the model does not fit.
+pub const POOR_FIT_QUANTILE: f64 = 0.999;
 
 fn not_identified(f: &NoiseFit) -> Vec<String> {
     [

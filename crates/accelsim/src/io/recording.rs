@@ -332,7 +332,7 @@ pub enum RecordingError {
         path: String,
     },
     /// Too few samples.
-    #[error("{path}: {found} samples; at least {needed} are needed")]
+    #[error("{path}: {found} sample{}; at least {needed} are needed", if *found == 1 { "" } else { "s" })]
     TooFew {
         /// File.
         path: String,

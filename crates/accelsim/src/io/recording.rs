@@ -267,6 +267,15 @@ pub enum RecordingError {
         /// Every column of the file.
         available: Vec<String>,
     },
+    /// A column asked for twice (by the same name or, in accelsim's NPY, by its number
+    /// and its name).
+    #[error("{path}: column `{column}` is asked for twice; give each column once")]
+    DuplicateColumn {
+        /// File.
+        path: String,
+        /// The second request.
+        column: String,
+    },
     /// No column was selected and none looks like acceleration.
     #[error("{path}: no acceleration column (ax, ay, az, optionally with _g or _mps2) to pick by default; choose one; available: {}", available.join(", "))]
     NoDefaultColumn {
@@ -580,10 +589,15 @@ fn wanted(
     opts: &ReadOptions,
     path: &str,
 ) -> Result<(Vec<usize>, Option<usize>), RecordingError> {
+    // accelsim's own NPY layout also answers to the names its report gives (t_s, ax, ay,
+    // az) beside its column numbers.
+    let ours = is_ours(columns);
+    let labels = if ours { npy_labels(4) } else { Vec::new() };
     let find = |w: &str| {
         columns
             .iter()
             .position(|c| c == w)
+            .or_else(|| labels.iter().position(|l| l == w))
             .ok_or_else(|| RecordingError::MissingColumn {
                 path: path.to_string(),
                 wanted: shorten(w),
@@ -593,7 +607,6 @@ fn wanted(
     let mut idx = Vec::new();
     // Four NPY columns (named by number) are taken as accelsim's own layout, time then x,
     // y, z: by default the three axes, timed by column 0.
-    let ours = is_ours(columns);
     if opts.columns.is_empty() && ours {
         idx.extend([1, 2, 3]);
     } else if opts.columns.is_empty() {
@@ -606,7 +619,14 @@ fn wanted(
         }
     } else {
         for c in &opts.columns {
-            idx.push(find(c)?);
+            let i = find(c)?;
+            if idx.contains(&i) {
+                return Err(RecordingError::DuplicateColumn {
+                    path: path.to_string(),
+                    column: shorten(c),
+                });
+            }
+            idx.push(i);
         }
     }
     let time = match &opts.rate {
@@ -2201,6 +2221,20 @@ mod tests {
         c.extend(std::iter::repeat_n(0u8, rows * 3 * 8));
         let e = read_bytes(&c, "y.npy", &opts).unwrap_err();
         assert!(matches!(e, RecordingError::NoDefaultColumn { .. }), "{e}");
+        // Its columns answer to the report's names too, each once.
+        let named = ReadOptions {
+            columns: vec!["az".into(), "ax".into()],
+            ..opts.clone()
+        };
+        let r = read_bytes(&b, "x.npy", &named).unwrap();
+        assert_eq!(r.channels[0].samples_mps2[7], 7.0);
+        assert_eq!(r.channels[1].samples_mps2[7], 1.0);
+        let twice = ReadOptions {
+            columns: vec!["3".into(), "az".into()],
+            ..opts.clone()
+        };
+        let e = read_bytes(&b, "x.npy", &twice).unwrap_err();
+        assert!(matches!(e, RecordingError::DuplicateColumn { .. }), "{e}");
         // Streamed, the rate is known from column 0's ends before any pass (a caller that
         // needs it first would otherwise read the whole file once more), and is the reader's.
         let dir = tempfile::tempdir().unwrap();

@@ -268,7 +268,7 @@ fn bad_inputs_give_clear_errors_and_no_output() {
             "one.csv",
             "t_s,ax_g\n0,1\n",
             &[],
-            &["1 samples", "at least 2"],
+            &["1 sample;", "at least 2"],
         ),
         (
             "good.csv",

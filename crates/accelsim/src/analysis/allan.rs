@@ -1119,15 +1119,8 @@ struct StridedTau {
 /// side (each quarter's sum then offset by the total before it), so that the additions do
 /// not wait on each other one by one. Returns the last value (`base` if `y` is empty).
 fn running_sum(base: f64, y: &[f64], out: &mut [f64]) -> f64 {
+    // Four quarters of q values each; the rest (all of `y` when q = 0) one by one after.
     let q = y.len() / 4;
-    if q == 0 {
-        let mut t = base;
-        for (o, v) in out.iter_mut().zip(y) {
-            t += v;
-            *o = t;
-        }
-        return t;
-    }
     let mut acc = [0.0f64; 4];
     for i in 0..q {
         for l in 0..4 {

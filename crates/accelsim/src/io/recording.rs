@@ -324,7 +324,7 @@ pub enum RecordingError {
         /// The median interval, s.
         median: f64,
     },
-    /// The rate is not a positive finite number.
+    /// The rate is outside [`RATE_RANGE_HZ`] (or not a number).
     #[error("{path}: sample rate {value} Hz ({from}): valid 1e-6 … 1e9 Hz")]
     Rate {
         /// File.
@@ -381,30 +381,15 @@ pub fn read(path: &Path, opts: &ReadOptions) -> Result<Recording, RecordingError
     };
     // A pipe or FIFO can be read only once: whole, into memory (up to the CSV cap), then
     // parsed as a file would be.
-    let regular = std::fs::metadata(path).is_ok_and(|m| m.is_file());
-    if !regular {
-        let mut f =
-            crate::files::open_capped(path, crate::files::RECORDING_LIMIT).map_err(io_err)?;
-        let mut bytes = Vec::new();
-        f.read_to_end(&mut bytes).map_err(io_err)?;
+    if !is_regular(path) {
+        let bytes =
+            crate::files::read_capped(path, crate::files::RECORDING_LIMIT).map_err(io_err)?;
         return read_bytes(&bytes, &name, opts);
     }
-    // The first bytes: NPY's magic string (6 bytes), and enough more to quote in an error.
+    // The first bytes: NPY's magic string, and enough more to quote in an error.
     let mut head = [0u8; 16];
-    let (is_npy, got) = {
-        // The larger NPY cap for the probe: a CSV is then opened under its own cap.
-        let mut f =
-            crate::files::open_capped(path, crate::files::NPY_RECORDING_LIMIT).map_err(io_err)?;
-        let mut got = 0;
-        while got < head.len() {
-            let n = f.read(&mut head[got..]).map_err(io_err)?;
-            if n == 0 {
-                break;
-            }
-            got += n;
-        }
-        (head[..got].starts_with(b"\x93NUMPY"), got)
-    };
+    let got = first_bytes(path, &mut head).map_err(io_err)?;
+    let is_npy = head[..got].starts_with(NPY_MAGIC);
     let named_npy = path
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("npy"));
@@ -645,7 +630,7 @@ pub fn read_bytes(
     name: &str,
     opts: &ReadOptions,
 ) -> Result<Recording, RecordingError> {
-    let table = if bytes.starts_with(b"\x93NUMPY") {
+    let table = if bytes.starts_with(NPY_MAGIC) {
         parse_npy(bytes, name, opts)?
     } else {
         parse_csv(csv_builder().from_reader(bytes), name, opts)?
@@ -858,24 +843,16 @@ pub fn npy_selection(
     opts: &ReadOptions,
 ) -> Result<Option<(usize, Vec<String>)>, RecordingError> {
     let name = path.display().to_string();
-    if !std::fs::metadata(path).is_ok_and(|m| m.is_file()) {
+    if !is_regular(path) {
         // A pipe is read once, by [`read`]; a missing file is its error to give.
         return Ok(None);
     }
-    let mut head = [0u8; 6];
-    let got = {
-        let mut f = crate::files::open_capped(path, crate::files::NPY_RECORDING_LIMIT).map_err(
-            |source| RecordingError::Io {
-                path: name.clone(),
-                source,
-            },
-        )?;
-        read_full(&mut f, &mut head).map_err(|source| RecordingError::Io {
-            path: name.clone(),
-            source,
-        })?
-    };
-    if &head[..got] != b"\x93NUMPY" {
+    let mut head = [0u8; NPY_MAGIC.len()];
+    let got = first_bytes(path, &mut head).map_err(|source| RecordingError::Io {
+        path: name.clone(),
+        source,
+    })?;
+    if !head[..got].starts_with(NPY_MAGIC) {
         return Ok(None);
     }
     let (_, _, rows, cols) = npy_open(path, &name)?;
@@ -885,6 +862,21 @@ pub fn npy_selection(
         rows,
         idx.into_iter().map(|i| columns[i].clone()).collect(),
     )))
+}
+
+/// The magic string an NPY file starts with.
+const NPY_MAGIC: &[u8] = b"\x93NUMPY";
+
+/// Whether `path` is a regular file (one that can be read more than once, unlike a pipe).
+fn is_regular(path: &Path) -> bool {
+    std::fs::metadata(path).is_ok_and(|m| m.is_file())
+}
+
+/// Fills `buf` with the first bytes of the file at `path` (under the NPY cap: a CSV is then
+/// opened under its own), as many as it has: their count.
+fn first_bytes(path: &Path, buf: &mut [u8]) -> std::io::Result<usize> {
+    let mut f = crate::files::open_capped(path, crate::files::NPY_RECORDING_LIMIT)?;
+    read_full(&mut f, buf)
 }
 
 /// Opens an NPY file and reads its header: the file positioned after what was read, the
@@ -1408,14 +1400,13 @@ fn rate_of_any(t: &Table, opts: &ReadOptions, path: &str) -> Result<(f64, String
             }
             // The rate `t_s` implies, (n − 1)/(t_last − t_first), where it disagrees (to
             // 1 part in 10⁶): said in the source, not an error.
-            let implied = t.t_s_ends.and_then(|(a, b)| {
-                let mut time_hz = (t.lines.len() as f64 - 1.0) / (b - a);
-                if (time_hz - time_hz.round()).abs() < 1e-9 * time_hz {
-                    time_hz = time_hz.round();
-                }
-                (time_hz.is_finite() && time_hz > 0.0 && (time_hz - *hz).abs() > 1e-6 * *hz)
-                    .then_some(time_hz)
-            });
+            let implied = t
+                .t_s_ends
+                .and_then(|(a, b)| {
+                    rate_from_span(t.lines.len(), a, b, time_scale("t_s"), "t_s", path).ok()
+                })
+                .map(|(time_hz, _)| time_hz)
+                .filter(|time_hz| (time_hz - *hz).abs() > 1e-6 * *hz);
             match implied {
                 Some(time_hz) => (*hz, format!("{RATE_OVERRULES_TIME} {time_hz} Hz")),
                 None => (*hz, "given".to_string()),

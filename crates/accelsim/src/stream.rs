@@ -53,6 +53,9 @@ pub enum Process {
     RandomWalk,
     /// Term k of the bias-instability sum (id 64 + k).
     Instability(u8),
+    /// The bias-instability terms averaged over the sample interval, drawn together where
+    /// a simulation need not match the engine's values (the Allan fit's bootstrap; id 3).
+    AveragedInstability,
     /// Scenario randomness: random-vibration phases, tumble yaw (id 48).
     Vibration,
 }
@@ -63,6 +66,7 @@ impl Process {
         match self {
             Process::WhiteNoise => 1,
             Process::Filter => 2,
+            Process::AveragedInstability => 3,
             Process::Bias => 16,
             Process::ScaleError => 17,
             Process::Misalignment => 18,

@@ -518,12 +518,21 @@ pub fn overlapping_adev(
 /// their own buffer ([`cumulative_sum_in_place`]), so the record is held once.
 /// Bit-identical to [`overlapping_adev`].
 pub fn overlapping_adev_owned(
-    mut y: Vec<f64>,
+    y: Vec<f64>,
     rate_hz: f64,
     factors: &[usize],
 ) -> Result<Vec<(usize, f64, f64, usize)>, AllanError> {
     check_rate(rate_hz)?;
     check_samples(&y)?;
+    adev_owned_checked(y, rate_hz, factors)
+}
+
+/// [`overlapping_adev_owned`] of samples already checked (rate and values).
+fn adev_owned_checked(
+    mut y: Vec<f64>,
+    rate_hz: f64,
+    factors: &[usize],
+) -> Result<Vec<(usize, f64, f64, usize)>, AllanError> {
     cumulative_sum_in_place(&mut y);
     adev_from_cumsum(&y, rate_hz, factors)
 }
@@ -564,8 +573,19 @@ fn check_samples(y: &[f64]) -> Result<(), AllanError> {
     if y.len() < 2 {
         return Err(AllanError::TooFew(y.len()));
     }
-    if let Some((index, &value)) = y.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-        return Err(AllanError::NotFinite { index, value });
+    // A chunk at a time, in a loop without an exit (which vectorises); only a chunk that
+    // fails is searched for its first bad value.
+    for (c, chunk) in y.chunks(1024).enumerate() {
+        if !chunk.iter().fold(true, |all, v| all & v.is_finite()) {
+            let k = chunk
+                .iter()
+                .position(|v| !v.is_finite())
+                .expect("a bad value");
+            return Err(AllanError::NotFinite {
+                index: c * 1024 + k,
+                value: chunk[k],
+            });
+        }
     }
     Ok(())
 }
@@ -737,7 +757,8 @@ pub fn analyse_owned(
     check_samples(&y)?;
     let samples = y.len();
     let factors = analysis_factors(factors, samples)?;
-    let est = overlapping_adev_owned(y, rate_hz, &factors)?;
+    check_rate(rate_hz)?;
+    let est = adev_owned_checked(y, rate_hz, &factors)?;
     finish_analysis(samples, rate_hz, &est, confidence, options)
 }
 
@@ -1193,7 +1214,10 @@ impl StridedReplicate {
         n: usize,
         sigma_w: f64,
         mut white: crate::signal::normals::NormalStream,
-        mut slow: Option<crate::signal::noise::SlowAxis>,
+        mut slow: Option<(
+            crate::signal::noise::SlowAxis,
+            crate::signal::noise::AveragedBank,
+        )>,
     ) -> Vec<Option<f64>> {
         let mut y = vec![0.0; REPLICATE_CHUNK];
         let mut extra = vec![0.0; REPLICATE_CHUNK];
@@ -1206,8 +1230,9 @@ impl StridedReplicate {
             let len = REPLICATE_CHUNK.min(n + 1 - k0);
             let new = len - first;
             white.fill(&mut y[..new]);
-            if let Some(axis) = slow.as_mut() {
+            if let Some((axis, bank)) = slow.as_mut() {
                 axis.fill(&mut extra[..new]);
+                bank.add_to(&mut extra[..new]);
                 for (v, e) in y[..new].iter_mut().zip(&extra[..new]) {
                     *v = sigma_w * *v + e;
                 }
@@ -1244,7 +1269,17 @@ impl StridedReplicate {
             let keep = buf.len() - PYRAMID_HISTORY;
             buf.drain(..keep);
             if start < s.len() {
-                buf.extend(s[start..].iter().step_by(step));
+                // Copied into room made first (a plain copy for level 0): pushing value by
+                // value, `extend` kept the length in memory and cost more than the sums.
+                let at = buf.len();
+                buf.resize(at + (s.len() - start).div_ceil(step), 0.0);
+                if step == 1 {
+                    buf[at..].copy_from_slice(&s[start..]);
+                } else {
+                    for (o, v) in buf[at..].iter_mut().zip(s[start..].iter().step_by(step)) {
+                        *o = *v;
+                    }
+                }
             }
         }
         for t in &mut self.taus {
@@ -1338,18 +1373,21 @@ fn bootstrap(
         .into_par_iter()
         .map(|b| {
             let mut white = NormalStream::new(options.seed, b, 0, Process::WhiteNoise);
+            // The slow terms updated every sample drawn together (`with_bank`): the
+            // model's law, a few times faster than the engine's term-by-term draws.
             let mut slow = slow
                 .is_active()
-                .then(|| SlowAxis::new(&slow, options.seed, b, 0, dt, sigma_w * sigma_w));
+                .then(|| SlowAxis::with_bank(&slow, options.seed, b, 0, dt, sigma_w * sigma_w));
             let vars: Vec<Option<f64>> = if streamed {
                 StridedReplicate::new(&factors).run(n, sigma_w, white, slow)
             } else {
                 let mut y = vec![0.0; n];
                 white.fill(&mut y);
                 y.iter_mut().for_each(|v| *v *= sigma_w);
-                if let Some(ax) = slow.as_mut() {
+                if let Some((ax, bank)) = slow.as_mut() {
                     let mut s = vec![0.0; n];
                     ax.fill(&mut s);
+                    bank.add_to(&mut s);
                     for (v, w) in y.iter_mut().zip(&s) {
                         *v += w;
                     }
@@ -1881,6 +1919,23 @@ mod tests {
         assert_eq!(without.deficit, 0.0);
         // The modelled range keeps every point of an exact tail (each within 2 s.e.).
         assert_eq!(low_pass_start_modelled(&pts, samples), 0);
+    }
+
+    #[test]
+    fn the_first_value_not_finite_is_the_one_named() {
+        for at in [0usize, 1023, 1024, 2500] {
+            let mut y = vec![0.5; 3000];
+            y[at] = f64::NAN;
+            y[2999] = f64::INFINITY;
+            match check_samples(&y) {
+                Err(AllanError::NotFinite { index, value }) => {
+                    assert_eq!(index, at);
+                    assert!(value.is_nan());
+                }
+                other => panic!("{other:?}"),
+            }
+        }
+        assert!(check_samples(&[0.5; 3000]).is_ok());
     }
 
     #[test]

@@ -467,6 +467,51 @@ impl TimeSummary {
         self.rows += 1;
     }
 
+    /// [`TimeSummary::push`] of each of `ts` in turn, with the same result: the steps'
+    /// smallest and largest taken in four lanes (comparisons, where `f64::min` and `max`
+    /// would also handle a NaN, which a step of finite times cannot be), so that the loop
+    /// does not wait on one running minimum.
+    fn push_many(&mut self, ts: &[f64]) {
+        let Some((&t0, rest)) = ts.split_first() else {
+            return;
+        };
+        self.push(t0);
+        let scale = self.scale;
+        let (mut lo, mut hi) = ([self.lo; 4], [self.hi; 4]);
+        let mut increasing = self.increasing;
+        let steps = |a: &[f64], b: &[f64], lo: &mut f64, hi: &mut f64, inc: &mut bool| {
+            for (&p, &t) in a.iter().zip(b) {
+                let dt = (t - p) * scale;
+                *inc &= (t > p) & dt.is_finite();
+                *lo = if dt < *lo { dt } else { *lo };
+                *hi = if dt > *hi { dt } else { *hi };
+            }
+        };
+        let body = rest.len() / 4 * 4;
+        for (a, b) in ts[..body].chunks_exact(4).zip(rest[..body].chunks_exact(4)) {
+            for l in 0..4 {
+                let dt = (b[l] - a[l]) * scale;
+                increasing &= (b[l] > a[l]) & dt.is_finite();
+                lo[l] = if dt < lo[l] { dt } else { lo[l] };
+                hi[l] = if dt > hi[l] { dt } else { hi[l] };
+            }
+        }
+        steps(
+            &ts[body..],
+            &rest[body..],
+            &mut lo[0],
+            &mut hi[0],
+            &mut increasing,
+        );
+        self.lo = lo
+            .into_iter()
+            .fold(f64::INFINITY, |m, v| if v < m { v } else { m });
+        self.hi = hi.into_iter().fold(0.0, |m, v| if v > m { v } else { m });
+        self.increasing = increasing;
+        self.last = ts[ts.len() - 1];
+        self.rows += rest.len();
+    }
+
     /// Every check of [`rate_from_time`] passes without the median.
     fn ok(&self) -> bool {
         self.increasing
@@ -919,20 +964,27 @@ fn npy_data(
         path: name.to_string(),
         source,
     };
-    // Whole rows at a time, 1 MiB or so per read; a second thread reads the next part of
+    // Whole rows at a time, 1 MiB or so per read (parsed in pieces that stay in cache); a second thread reads the next part of
     // the file while this one parses (reads of the same sizes as one thread would make:
     // the rest of the first part after the header, then whole parts).
     let size = 8 * cols * (1 + (1 << 17) / cols);
     let first = size.saturating_sub(pending.len()).max(1);
     std::thread::scope(|scope| {
-        let (tx, rx) = std::sync::mpsc::sync_channel::<std::io::Result<Vec<u8>>>(2);
+        let (tx, rx) = std::sync::mpsc::sync_channel::<std::io::Result<Vec<u8>>>(4);
+        // Parts go back to the reader once parsed: a few buffers in turn, each zeroed
+        // (and its pages faulted in) once, not a fresh megabyte every read.
+        let (back, spare) = std::sync::mpsc::channel::<Vec<u8>>();
         scope.spawn(move || {
             let mut want = first;
             loop {
-                let mut part = Vec::with_capacity(want);
-                let r = (&mut *f).take(want as u64).read_to_end(&mut part);
-                let more = matches!(r, Ok(got) if got == want);
-                if tx.send(r.map(|_| part)).is_err() || !more {
+                let mut part = spare.try_recv().unwrap_or_default();
+                part.resize(want, 0);
+                let r = read_full(&mut *f, &mut part).map(|got| {
+                    part.truncate(got);
+                    part
+                });
+                let more = matches!(&r, Ok(p) if p.len() == want);
+                if tx.send(r).is_err() || !more {
                     break;
                 }
                 want = size;
@@ -946,13 +998,17 @@ fn npy_data(
             } else {
                 let mut d = std::mem::take(&mut pending);
                 d.extend_from_slice(&part);
+                let _ = back.send(part);
                 d
             };
             let len = data.len();
             let whole = len - len % (8 * cols);
             cols_read.push(&data[..whole])?;
             rows(&data[..whole]);
-            pending = data[whole..].to_vec();
+            if whole < len {
+                pending = data[whole..].to_vec();
+            }
+            let _ = back.send(data);
             if got == 0 || len < size {
                 break;
             }
@@ -1119,6 +1175,8 @@ struct NpyColumns {
     values: Vec<Option<Vec<f64>>>,
     /// A time-only column summarised instead of kept.
     time: Option<(usize, TimeSummary)>,
+    /// Work space: the time column of the rows being pushed.
+    scratch: Vec<f64>,
 }
 
 impl NpyColumns {
@@ -1161,11 +1219,22 @@ impl NpyColumns {
             row: 0,
             values,
             time: summarised,
+            scratch: Vec::new(),
         })
     }
 
     /// Whole rows of data bytes. Every value (kept or not) must be finite.
     fn push(&mut self, data: &[u8]) -> Result<(), RecordingError> {
+        // In pieces of about 128 KiB, each checked and gathered while it is in cache.
+        let piece = 8 * self.cols * (1 + (1 << 14) / self.cols);
+        for p in data.chunks(piece) {
+            self.push_piece(p)?;
+        }
+        Ok(())
+    }
+
+    /// [`NpyColumns::push`] of one piece.
+    fn push_piece(&mut self, data: &[u8]) -> Result<(), RecordingError> {
         let n = data.len() / (8 * self.cols);
         if self.row + n > self.rows {
             return Err(self.size_error(8 * (self.row + n) * self.cols));
@@ -1184,13 +1253,19 @@ impl NpyColumns {
             };
             for (c, col) in self.values.iter_mut().enumerate() {
                 if let Some(col) = col.as_mut() {
-                    col.extend(data.chunks_exact(row_bytes).map(|row| value(row, c)));
+                    let at = col.len();
+                    col.resize(at + n, 0.0);
+                    for (o, row) in col[at..].iter_mut().zip(data.chunks_exact(row_bytes)) {
+                        *o = value(row, c);
+                    }
                 }
             }
             if let Some((tc, summary)) = self.time.as_mut() {
-                for row in data.chunks_exact(row_bytes) {
-                    summary.push(value(row, *tc));
-                }
+                let tc = *tc;
+                self.scratch.clear();
+                self.scratch
+                    .extend(data.chunks_exact(row_bytes).map(|row| value(row, tc)));
+                summary.push_many(&self.scratch);
             }
             self.row += n;
             return Ok(());
@@ -1598,12 +1673,20 @@ fn channels(
 /// Multiplies every value by `scale` up to the first whose product is not finite or beyond
 /// ±[`MAX_ABS_ACCEL_MPS2`], which is left unscaled; returns its index.
 fn scale_checked(values: &mut [f64], scale: f64) -> Option<usize> {
-    for (k, x) in values.iter_mut().enumerate() {
-        let y = *x * scale;
-        if !(y.is_finite() && y.abs() <= MAX_ABS_ACCEL_MPS2) {
-            return Some(k);
+    let ok = |y: f64| y.abs() <= MAX_ABS_ACCEL_MPS2; // false for NaN and ±∞ too
+                                                     // A chunk at a time: checked in a loop without an exit (which vectorises), then scaled;
+                                                     // only a chunk that fails is searched value by value.
+    for (c, chunk) in values.chunks_mut(1024).enumerate() {
+        if chunk.iter().fold(true, |all, &x| all & ok(x * scale)) {
+            chunk.iter_mut().for_each(|x| *x *= scale);
+        } else {
+            let k = chunk
+                .iter()
+                .position(|&x| !ok(x * scale))
+                .expect("a failing value");
+            chunk[..k].iter_mut().for_each(|x| *x *= scale);
+            return Some(c * 1024 + k);
         }
-        *x = y;
     }
     None
 }
@@ -2075,6 +2158,61 @@ mod tests {
 
     fn read_text(text: &str) -> Result<Recording, RecordingError> {
         read_bytes(text.as_bytes(), "r.csv", &ReadOptions::default())
+    }
+
+    #[test]
+    fn a_time_column_summarised_in_lanes_is_summarised_as_one_by_one() {
+        // Steps even and uneven, a repeated and a falling time, an overflowing step, and
+        // lengths around the four lanes: push_many's summary is push's, field by field.
+        let even: Vec<f64> = (0..37).map(|k| k as f64 * 0.01).collect();
+        let uneven: Vec<f64> = (0..41)
+            .map(|k| k as f64 * 0.01 + 0.003 * ((k * 7 % 5) as f64))
+            .collect();
+        let mut repeated = even.clone();
+        repeated[20] = repeated[19];
+        let mut falling = even.clone();
+        falling[30] = 0.0;
+        let overflow = vec![-1.5e308, 1.5e308, 1.6e308];
+        for ts in [&even, &uneven, &repeated, &falling, &overflow] {
+            for len in 0..ts.len().min(9) {
+                let cut = &ts[..ts.len() - len];
+                for split in [0, 1, 3, cut.len() / 2] {
+                    let split = split.min(cut.len());
+                    let mut one = TimeSummary::new(2.0);
+                    cut.iter().for_each(|&t| one.push(t));
+                    let mut many = TimeSummary::new(2.0);
+                    many.push_many(&cut[..split]);
+                    many.push_many(&cut[split..]);
+                    let fields = |s: &TimeSummary| {
+                        (s.first, s.last, s.rows, s.lo, s.hi, s.increasing, s.ok())
+                    };
+                    assert_eq!(fields(&one), fields(&many), "{cut:?} split at {split}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_scale_check_stops_at_the_first_value_out_of_range() {
+        // A value out of range in the second chunk of 1024: its index, the values before
+        // it scaled and it and those after left as they were.
+        for bad in [f64::NAN, f64::INFINITY, 1e300] {
+            let mut v: Vec<f64> = (0..3000).map(|k| k as f64).collect();
+            v[1500] = bad;
+            assert_eq!(scale_checked(&mut v, 2.0), Some(1500));
+            assert!(v[..1500]
+                .iter()
+                .enumerate()
+                .all(|(k, &x)| x == 2.0 * k as f64));
+            assert!(v[1501..]
+                .iter()
+                .enumerate()
+                .all(|(k, &x)| x == (k + 1501) as f64));
+            assert!(v[1500].is_nan() || v[1500] == bad);
+        }
+        let mut v = vec![1.0; 2049];
+        assert_eq!(scale_checked(&mut v, 3.0), None);
+        assert!(v.iter().all(|&x| x == 3.0));
     }
 
     #[test]

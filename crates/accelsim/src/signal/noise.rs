@@ -54,7 +54,7 @@
 
 use rand_distr::{Distribution, StandardNormal};
 
-use crate::signal::normals::ClassicNormals;
+use crate::signal::normals::{ClassicNormals, NormalStream};
 use crate::stream::{key, stream, Process};
 
 /// Ratio of successive correlation times of the bias-instability terms.
@@ -318,6 +318,71 @@ pub struct SlowAxis {
     snaps: Vec<(f64, f64)>,
 }
 
+/// Gauss–Markov terms averaged over each sample interval, simulated together: per term
+/// the exact step of [`averaged_gm`], x' = φx + l₁₁ε₁ and the interval's average
+/// ȳ = k·x + l₂₁ε₁ + l₂₂ε₂, each term started from its stationary law (x₀ = σ·ε). Four
+/// terms side by side (padded with silent ones), their ε drawn four lanes at a time.
+/// Made by [`SlowAxis::with_bank`].
+#[derive(Debug, Clone)]
+pub(crate) struct AveragedBank {
+    /// Per group of four terms: φ, k, l₁₁, l₂₁, l₂₂ and the state x, lane by lane.
+    groups: Vec<[[f64; 4]; 6]>,
+    normals: NormalStream,
+    /// Work space: a piece's draws, eight per sample per group.
+    draws: Vec<f64>,
+}
+
+/// Samples an [`AveragedBank`] makes per batch of draws.
+const BANK_PIECE: usize = 512;
+
+impl AveragedBank {
+    fn new(terms: &[(f64, f64)], dt_s: f64, mut normals: NormalStream) -> AveragedBank {
+        let groups = terms
+            .chunks(4)
+            .map(|quad| {
+                let mut g = [[0.0; 4]; 6];
+                for (l, &(sigma, t_c)) in quad.iter().enumerate() {
+                    let (phi, k, l11, l21, l22) = averaged_gm(sigma, t_c, dt_s);
+                    let x0 = sigma * normals.next_normal();
+                    for (row, v) in g.iter_mut().zip([phi, k, l11, l21, l22, x0]) {
+                        row[l] = v;
+                    }
+                }
+                g
+            })
+            .collect();
+        AveragedBank {
+            groups,
+            normals,
+            draws: Vec::new(),
+        }
+    }
+
+    /// Adds the terms' next `out.len()` interval averages (m/s²) to `out`.
+    // Indexed loops on purpose: the four lanes of parallel arrays.
+    #[allow(clippy::needless_range_loop)]
+    pub(crate) fn add_to(&mut self, out: &mut [f64]) {
+        for piece in out.chunks_mut(BANK_PIECE) {
+            for g in &mut self.groups {
+                self.draws.resize(8 * piece.len(), 0.0);
+                self.normals.fill(&mut self.draws);
+                let [phi, k, l11, l21, l22, x] = g;
+                let mut xs = *x;
+                for (o, e) in piece.iter_mut().zip(self.draws.chunks_exact(8)) {
+                    let mut y = [0.0; 4];
+                    for l in 0..4 {
+                        let (e1, e2) = (e[l], e[4 + l]);
+                        y[l] = k[l] * xs[l] + l21[l] * e1 + l22[l] * e2;
+                        xs[l] = phi[l] * xs[l] + l11[l] * e1;
+                    }
+                    *o += (y[0] + y[1]) + (y[2] + y[3]);
+                }
+                *x = xs;
+            }
+        }
+    }
+}
+
 /// Samples between exact recomputations of a slow axis's total (a power of two).
 const RESYNC: u64 = 4096;
 
@@ -408,6 +473,49 @@ impl SlowAxis {
         dt_s: f64,
         white_var: f64,
     ) -> SlowAxis {
+        Self::build(noise, seed, part, axis, dt_s, white_var, None)
+    }
+
+    /// The same model as [`SlowAxis::new`], with the terms it would average over the sample
+    /// interval (those updated every sample) left out of the axis and made an
+    /// [`AveragedBank`] instead, whose draws come four lanes at a time from a
+    /// [`NormalStream`] of the process [`Process::AveragedInstability`]: the same law
+    /// (each term's exact step and average, [`averaged_gm`]), other random numbers, and a
+    /// few times cheaper where those terms dominate the cost. The sum of the two is what a
+    /// simulation that need not match [`SlowAxis::new`]'s values (the Allan fit's
+    /// bootstrap) uses.
+    pub(crate) fn with_bank(
+        noise: &SlowNoise,
+        seed: u64,
+        part: u64,
+        axis: usize,
+        dt_s: f64,
+        white_var: f64,
+    ) -> (SlowAxis, AveragedBank) {
+        let mut averaged = Vec::new();
+        let ax = Self::build(
+            noise,
+            seed,
+            part,
+            axis,
+            dt_s,
+            white_var,
+            Some(&mut averaged),
+        );
+        let normals = NormalStream::new(seed, part, axis, Process::AveragedInstability);
+        (ax, AveragedBank::new(&averaged, dt_s, normals))
+    }
+
+    /// [`SlowAxis::new`], the averaged terms' (σ, T) put in `bank` instead where given.
+    fn build(
+        noise: &SlowNoise,
+        seed: u64,
+        part: u64,
+        axis: usize,
+        dt_s: f64,
+        white_var: f64,
+        mut bank: Option<&mut Vec<(f64, f64)>>,
+    ) -> SlowAxis {
         let mut terms = Vec::new();
         let mut gm = |sigma: f64, t_c: f64, process: Process| {
             let m = pow2_floor(t_c / (16.0 * dt_s));
@@ -435,7 +543,10 @@ impl SlowAxis {
                 let process = Process::Instability(k as u8);
                 if pow2_floor(t / (16.0 * dt_s)) == 1 {
                     // Updated every sample: average it over the sample interval.
-                    averaged.push((s, t, process));
+                    match bank.as_mut() {
+                        Some(b) => b.push((s, t)),
+                        None => averaged.push((s, t, process)),
+                    }
                 } else {
                     gm(s, t, process);
                 }
@@ -850,6 +961,69 @@ mod tests {
                     "T {t_c} m {m}: {got} vs {want}"
                 );
             }
+        }
+    }
+
+    #[test]
+    fn a_bank_of_averaged_terms_has_their_summed_allan_variance() {
+        // Five terms (two groups of four lanes, the second padded): the mean over 16
+        // independent records of σ̂²(m) against Σ gm_avar, within 4 standard errors of
+        // that mean taken from the records' own spread (t with 15 degrees of freedom:
+        // a false alarm about once in a thousand runs per point).
+        let terms = [(1.0, 0.5), (0.5, 1.0), (2.0, 4.0), (1.0, 0.25), (0.3, 2.0)];
+        let (records, n) = (16usize, 1usize << 16);
+        for m in [1usize, 2, 4] {
+            let want: f64 = terms.iter().map(|&(s, t)| gm_avar(s, t, m as f64)).sum();
+            let vars: Vec<f64> = (0..records)
+                .map(|r| {
+                    let normals = NormalStream::new(5, r as u64, 0, Process::AveragedInstability);
+                    let mut bank = AveragedBank::new(&terms, 1.0, normals);
+                    let mut y = vec![0.0; n];
+                    bank.add_to(&mut y);
+                    adev(&y, m).powi(2)
+                })
+                .collect();
+            let k = records as f64;
+            let mean = vars.iter().sum::<f64>() / k;
+            let sd = (vars.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (k - 1.0)).sqrt();
+            assert!(
+                (mean - want).abs() < 4.0 * sd / k.sqrt(),
+                "m {m}: {mean} vs {want} (s.d. {sd})"
+            );
+        }
+    }
+
+    #[test]
+    fn the_floor_with_its_fast_terms_banked_is_flat_from_the_first_sample() {
+        // As the test below, the terms updated every sample drawn by an AveragedBank: the
+        // axis and the bank together keep the floor (1e-4 over 1 … 1000 s at 1 Hz), and the
+        // bank holds the terms the axis left out.
+        let noise = SlowNoise {
+            instability_floor_mps2: 1e-4,
+            instability_band_s: (1.0, 1000.0),
+            gauss_markov: (0.0, 0.0),
+            random_walk_mps2_rthz: 0.0,
+        };
+        let n = 1usize << 20;
+        let whole = SlowAxis::new(&noise, 3, 0, 0, 1.0, 0.0);
+        let (mut ax, mut bank) = SlowAxis::with_bank(&noise, 3, 0, 0, 1.0, 0.0);
+        let averaged = |a: &SlowAxis| {
+            a.terms
+                .iter()
+                .filter(|t| matches!(t.kind, Kind::AveragedGm { .. }))
+                .count()
+        };
+        assert!(averaged(&whole) > 0);
+        assert_eq!(averaged(&ax), 0);
+        assert_eq!(ax.terms.len() + averaged(&whole), whole.terms.len());
+        assert_eq!(bank.groups.len(), averaged(&whole).div_ceil(4));
+        let mut y = vec![0.0; n];
+        ax.fill(&mut y);
+        bank.add_to(&mut y);
+        for m in [1usize, 2, 4] {
+            let got = adev(&y, m) / 1e-4;
+            let se = 1.0 / (2.0 * 5.0 * n as f64 / (4.0 * m as f64)).sqrt();
+            assert!((got - 1.0).abs() < 0.02 + 3.0 * se, "m {m}: {got}");
         }
     }
 

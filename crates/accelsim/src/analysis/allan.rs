@@ -210,8 +210,10 @@ pub fn edf(noise: NoiseType, samples: usize, m: usize) -> f64 {
     }
 }
 
-/// Runs `f(i, &mut out[i])` for every i, on up to `available_parallelism` threads in
-/// contiguous runs (serially when `work` is small). Results never depend on the split.
+/// Runs `f(i, &mut out[i])` for every i, on up to `available_parallelism` threads
+/// (serially when `work` is small), each taking the next i not yet taken: items of unequal
+/// cost (the Allan sums' blocks, fewer terms towards the record's end) keep every thread
+/// busy to the end. Results never depend on the split.
 fn par_for_each<T: Send>(out: &mut [T], work: usize, f: impl Fn(usize, &mut T) + Sync) {
     let threads = std::thread::available_parallelism()
         .map_or(1, |t| t.get())
@@ -223,14 +225,22 @@ fn par_for_each<T: Send>(out: &mut [T], work: usize, f: impl Fn(usize, &mut T) +
         }
         return;
     }
-    let per = out.len().div_ceil(threads);
+    let items: Vec<std::sync::Mutex<Option<&mut T>>> = out
+        .iter_mut()
+        .map(|o| std::sync::Mutex::new(Some(o)))
+        .collect();
+    let next = std::sync::atomic::AtomicUsize::new(0);
     std::thread::scope(|scope| {
-        for (t, chunk) in out.chunks_mut(per).enumerate() {
-            let f = &f;
-            scope.spawn(move || {
-                for (j, o) in chunk.iter_mut().enumerate() {
-                    f(t * per + j, o);
-                }
+        for _ in 0..threads {
+            scope.spawn(|| loop {
+                let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                let Some(slot) = items.get(i) else { break };
+                let o = slot
+                    .lock()
+                    .expect("no thread panics")
+                    .take()
+                    .expect("taken once");
+                f(i, o);
             });
         }
     });

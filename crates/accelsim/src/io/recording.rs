@@ -512,6 +512,28 @@ impl TimeSummary {
         self.rows += rest.len();
     }
 
+    /// `other`, the summary of the times that follow this one's, joined on: as if they
+    /// had been pushed here in turn.
+    fn append(&mut self, other: &TimeSummary) {
+        if other.rows == 0 {
+            return;
+        }
+        self.push(other.first);
+        self.lo = if other.lo < self.lo {
+            other.lo
+        } else {
+            self.lo
+        };
+        self.hi = if other.hi > self.hi {
+            other.hi
+        } else {
+            self.hi
+        };
+        self.increasing &= other.increasing;
+        self.last = other.last;
+        self.rows += other.rows - 1;
+    }
+
     /// Every check of [`rate_from_time`] passes without the median.
     fn ok(&self) -> bool {
         self.increasing
@@ -875,7 +897,31 @@ fn read_npy_pass(
 ) -> Result<Table, RecordingError> {
     let (mut f, pending, rows, cols) = npy_open(path, name)?;
     let mut cols_read = NpyColumns::new(rows, cols, name, opts, stream_time, true)?;
-    npy_data(&mut f, pending, cols, name, &mut cols_read, |_| {})?;
+    // A regular file of a million rows or more whose size is the shape's: read in two
+    // halves side by side. Otherwise (a pipe, a short file, a size the shape does not
+    // match, whose error the stream gives) in one stream.
+    let data_start = {
+        use std::io::Seek;
+        f.file()
+            .stream_position()
+            .ok()
+            .and_then(|p| p.checked_sub(pending.len() as u64))
+    };
+    let whole = f
+        .file()
+        .metadata()
+        .ok()
+        .filter(|m| m.is_file())
+        .map(|m| m.len());
+    let data_bytes = (rows as u64).saturating_mul(8 * cols as u64);
+    match (data_start, whole) {
+        (Some(start), Some(len))
+            if rows >= 1 << 20 && start.checked_add(data_bytes) == Some(len) =>
+        {
+            cols_read.read_halves(f.file(), start)?
+        }
+        _ => npy_data(&mut f, pending, cols, name, &mut cols_read, |_| {})?,
+    }
     cols_read.finish()
 }
 
@@ -1179,6 +1225,75 @@ struct NpyColumns {
     scratch: Vec<f64>,
 }
 
+/// A value not finite: its row within the rows parsed, its column and the value.
+struct BadValue(usize, usize, f64);
+
+impl BadValue {
+    /// The error, the rows parsed starting at row `row0` of the file `name`.
+    fn error(&self, name: &str, row0: usize) -> RecordingError {
+        RecordingError::NotFinite {
+            path: name.to_string(),
+            at: format!("row {}", row0 + self.0),
+            column: self.1.to_string(),
+            text: self.2.to_string(),
+        }
+    }
+}
+
+/// Why one half of [`NpyColumns::read_halves`] stopped.
+enum HalfError {
+    Io(std::io::Error),
+    /// At a value not finite, in the rows read from the given row on.
+    Bad(usize, BadValue),
+}
+
+/// Checks whole rows `data` (`cols` values each, little-endian f64) and gathers them:
+/// column c into `outs[c]` where given (as long as the rows), the time column of `time`
+/// into its summary. Every value, gathered or not, must be finite: the first that is not
+/// is returned, in row order then column order.
+fn parse_rows(
+    data: &[u8],
+    cols: usize,
+    outs: &mut [Option<&mut [f64]>],
+    time: Option<&mut (usize, TimeSummary)>,
+    scratch: &mut Vec<f64>,
+) -> Result<(), BadValue> {
+    // Every value finite (exponent bits not all set) is checked first, in a loop that
+    // vectorises; only where one is not, the rows are searched for the first.
+    const EXP: u64 = 0x7ff0_0000_0000_0000;
+    let bad = data.chunks_exact(8).fold(false, |bad, v| {
+        bad | (u64::from_le_bytes(v.try_into().expect("8 bytes")) & EXP == EXP)
+    });
+    let row_bytes = 8 * cols;
+    let value = |row: &[u8], c: usize| {
+        f64::from_le_bytes(row[8 * c..8 * c + 8].try_into().expect("8 bytes"))
+    };
+    if bad {
+        for (r, row) in data.chunks_exact(row_bytes).enumerate() {
+            for c in 0..cols {
+                let x = value(row, c);
+                if !x.is_finite() {
+                    return Err(BadValue(r, c, x));
+                }
+            }
+        }
+    }
+    for (c, col) in outs.iter_mut().enumerate() {
+        if let Some(col) = col.as_mut() {
+            for (o, row) in col.iter_mut().zip(data.chunks_exact(row_bytes)) {
+                *o = value(row, c);
+            }
+        }
+    }
+    if let Some((tc, summary)) = time {
+        let tc = *tc;
+        scratch.clear();
+        scratch.extend(data.chunks_exact(row_bytes).map(|row| value(row, tc)));
+        summary.push_many(scratch);
+    }
+    Ok(())
+}
+
 impl NpyColumns {
     fn new(
         rows: usize,
@@ -1239,58 +1354,114 @@ impl NpyColumns {
         if self.row + n > self.rows {
             return Err(self.size_error(8 * (self.row + n) * self.cols));
         }
-        // Fast path: every value finite (exponent bits not all set), then each kept column
-        // gathered in one loop; otherwise the loop below finds the first bad value.
-        const EXP: u64 = 0x7ff0_0000_0000_0000;
+        let mut outs: Vec<Option<&mut [f64]>> = self
+            .values
+            .iter_mut()
+            .map(|v| {
+                v.as_mut().map(|v| {
+                    let at = v.len();
+                    v.resize(at + n, 0.0);
+                    &mut v[at..]
+                })
+            })
+            .collect();
         let data = &data[..8 * self.cols * n];
-        let bad = data.chunks_exact(8).fold(false, |bad, v| {
-            bad | (u64::from_le_bytes(v.try_into().expect("8 bytes")) & EXP == EXP)
-        });
-        if !bad {
-            let row_bytes = 8 * self.cols;
-            let value = |row: &[u8], c: usize| {
-                f64::from_le_bytes(row[8 * c..8 * c + 8].try_into().expect("8 bytes"))
-            };
-            for (c, col) in self.values.iter_mut().enumerate() {
-                if let Some(col) = col.as_mut() {
-                    let at = col.len();
-                    col.resize(at + n, 0.0);
-                    for (o, row) in col[at..].iter_mut().zip(data.chunks_exact(row_bytes)) {
-                        *o = value(row, c);
-                    }
-                }
-            }
-            if let Some((tc, summary)) = self.time.as_mut() {
-                let tc = *tc;
-                self.scratch.clear();
-                self.scratch
-                    .extend(data.chunks_exact(row_bytes).map(|row| value(row, tc)));
-                summary.push_many(&self.scratch);
-            }
-            self.row += n;
-            return Ok(());
-        }
-        for (r, chunk) in data.chunks_exact(8 * self.cols).enumerate() {
-            for (c, v) in chunk.chunks_exact(8).enumerate() {
-                let x = f64::from_le_bytes(v.try_into().expect("8 bytes"));
-                if !x.is_finite() {
-                    return Err(RecordingError::NotFinite {
-                        path: self.name.clone(),
-                        at: format!("row {}", self.row + r),
-                        column: c.to_string(),
-                        text: x.to_string(),
-                    });
-                }
-                if let Some(col) = self.values[c].as_mut() {
-                    col.push(x);
-                } else if let Some((tc, summary)) = self.time.as_mut() {
-                    if *tc == c {
-                        summary.push(x);
-                    }
-                }
-            }
-        }
+        parse_rows(
+            data,
+            self.cols,
+            &mut outs,
+            self.time.as_mut(),
+            &mut self.scratch,
+        )
+        .map_err(|bad| bad.error(&self.name, self.row))?;
         self.row += n;
+        Ok(())
+    }
+
+    /// Reads every row from `file`, whose data (exactly the shape's bytes) start at
+    /// `data_start`, in two halves side by side: each thread reads its half a megabyte or
+    /// so at a time and checks and gathers it into its part of the columns, allocated
+    /// whole beforehand. The same values, summary and first error as [`NpyColumns::push`]
+    /// of the rows in order: a time summary is the two halves' joined, and of two errors
+    /// the first half's is the one given.
+    fn read_halves(&mut self, file: &std::fs::File, data_start: u64) -> Result<(), RecordingError> {
+        let (rows, cols) = (self.rows, self.cols);
+        let half = rows / 2;
+        let mut firsts: Vec<Option<&mut [f64]>> = Vec::new();
+        let mut seconds: Vec<Option<&mut [f64]>> = Vec::new();
+        for v in &mut self.values {
+            match v {
+                Some(v) => {
+                    // Zeroed pages as the system hands them out, touched only when filled.
+                    *v = vec![0.0; rows];
+                    let (a, b) = v.split_at_mut(half);
+                    firsts.push(Some(a));
+                    seconds.push(Some(b));
+                }
+                None => {
+                    firsts.push(None);
+                    seconds.push(None);
+                }
+            }
+        }
+        let second_time = self
+            .time
+            .as_ref()
+            .map(|&(c, t)| (c, TimeSummary::new(t.scale)));
+        let first_time = self.time.as_mut();
+        let part = |outs: &mut [Option<&mut [f64]>],
+                    mut time: Option<&mut (usize, TimeSummary)>,
+                    from: usize,
+                    to: usize|
+         -> Result<(), HalfError> {
+            let row_bytes = 8 * cols;
+            let step = 1 + (1 << 17) / cols;
+            let (mut buf, mut scratch) = (Vec::new(), Vec::new());
+            let mut at = from;
+            while at < to {
+                let n = step.min(to - at);
+                buf.resize(n * row_bytes, 0);
+                read_at(file, &mut buf, data_start + (at * row_bytes) as u64)
+                    .map_err(HalfError::Io)?;
+                let piece = 1 + (1 << 14) / cols;
+                for (k, p) in buf.chunks(piece * row_bytes).enumerate() {
+                    let r0 = at - from + k * piece;
+                    let mut sub: Vec<Option<&mut [f64]>> = outs
+                        .iter_mut()
+                        .map(|o| o.as_mut().map(|o| &mut o[r0..r0 + p.len() / row_bytes]))
+                        .collect();
+                    parse_rows(p, cols, &mut sub, time.as_deref_mut(), &mut scratch)
+                        .map_err(|bad| HalfError::Bad(at + k * piece, bad))?;
+                }
+                at += n;
+            }
+            Ok(())
+        };
+        let (a, b, second_time) = std::thread::scope(|scope| {
+            let second = scope.spawn(move || {
+                let mut time = second_time;
+                let r = part(&mut seconds, time.as_mut(), half, rows);
+                (r, time)
+            });
+            let a = part(&mut firsts, first_time, 0, half);
+            let (b, t) = second
+                .join()
+                .expect("the second half's reader does not panic");
+            (a, b, t)
+        });
+        for r in [a, b] {
+            r.map_err(|e| match e {
+                HalfError::Io(source) => RecordingError::Io {
+                    path: self.name.clone(),
+                    source,
+                },
+                HalfError::Bad(row, bad) => bad.error(&self.name, row),
+            })?;
+        }
+        if let (Some((_, t)), Some((_, u))) = (self.time.as_mut(), second_time) {
+            t.append(&u);
+        }
+        self.row = rows;
         Ok(())
     }
 
@@ -2428,6 +2599,73 @@ mod tests {
             let e = read_bytes(&v, "x.npy", &opts).unwrap_err().to_string();
             assert!(e.contains("needs 9600000 bytes of data"), "{cut}: {e}");
         }
+    }
+
+    #[test]
+    fn a_long_npy_read_in_two_halves_reads_as_one_stream() {
+        // 2²⁰ + 5 rows (the halves' threshold) × 4 columns, time first: `read` of the file
+        // (two halves side by side) gives what the in-memory parse (one pass in order)
+        // gives — values, rate and errors; a value not finite in each half names the
+        // first, and a time step out of line at the halves' seam is seen.
+        let rows = (1usize << 20) + 5;
+        let mut b = Vec::new();
+        crate::io::output::write_npy_header(&mut b, rows as u64, 4).unwrap();
+        let data0 = b.len();
+        for r in 0..rows {
+            for v in [r as f64 / 1000.0, (r % 7) as f64, -(r as f64), 0.5] {
+                b.extend_from_slice(&v.to_le_bytes());
+            }
+        }
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("long.npy");
+        let opts = ReadOptions {
+            unit: ColumnUnit::Mps2,
+            ..ReadOptions::default()
+        };
+        let both = |bytes: &[u8]| {
+            std::fs::write(&path, bytes).unwrap();
+            let file = read(&path, &opts).map(|r| Recording {
+                path: "long.npy".into(),
+                ..r
+            });
+            let memory = read_bytes(bytes, "long.npy", &opts);
+            (file, memory)
+        };
+        let (file, memory) = both(&b);
+        let rec = file.unwrap();
+        assert_eq!(rec.rate_hz, 1000.0);
+        assert_eq!(rec.channels.len(), 3);
+        assert_eq!(rec.channels[1].samples_mps2[rows - 1], -((rows - 1) as f64));
+        assert_eq!(rec, memory.unwrap());
+        let at = |row: usize, col: usize| data0 + 8 * (4 * row + col);
+        let set = |bytes: &mut Vec<u8>, row: usize, col: usize, v: f64| {
+            bytes[at(row, col)..at(row, col) + 8].copy_from_slice(&v.to_le_bytes())
+        };
+        let half = rows / 2;
+        let errors = |bytes: &[u8]| {
+            let (file, memory) = both(bytes);
+            (
+                file.unwrap_err()
+                    .to_string()
+                    .replace(&path.display().to_string(), "long.npy"),
+                memory.unwrap_err().to_string(),
+            )
+        };
+        // In the second half only, then in both.
+        let mut bad = b.clone();
+        set(&mut bad, half + 10, 3, f64::NAN);
+        let (f, m) = errors(&bad);
+        assert!(f.contains(&format!("row {}", half + 10)), "{f}");
+        assert_eq!(f, m);
+        set(&mut bad, 3, 2, f64::INFINITY);
+        let (f, m) = errors(&bad);
+        assert!(f.contains("row 3"), "{f}");
+        assert_eq!(f, m);
+        // The first time of the second half equal to the last of the first.
+        let mut seam = b.clone();
+        set(&mut seam, half, 0, (half - 1) as f64 / 1000.0);
+        let (f, m) = errors(&seam);
+        assert_eq!(f, m);
     }
 
     #[test]

@@ -986,6 +986,11 @@ mod tests {
             let k = records as f64;
             let mean = vars.iter().sum::<f64>() / k;
             let sd = (vars.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (k - 1.0)).sqrt();
+            println!(
+                "bank m {m}: mean σ̂² / Σ gm_avar = {:.4} ± {:.4} (1 s.e.)",
+                mean / want,
+                sd / k.sqrt() / want
+            );
             assert!(
                 (mean - want).abs() < 4.0 * sd / k.sqrt(),
                 "m {m}: {mean} vs {want} (s.d. {sd})"
@@ -1023,6 +1028,10 @@ mod tests {
         for m in [1usize, 2, 4] {
             let got = adev(&y, m) / 1e-4;
             let se = 1.0 / (2.0 * 5.0 * n as f64 / (4.0 * m as f64)).sqrt();
+            println!(
+                "banked floor m {m}: ADEV / floor = {got:.4} (allowed 1 ± {:.4})",
+                0.02 + 3.0 * se
+            );
             assert!((got - 1.0).abs() < 0.02 + 3.0 * se, "m {m}: {got}");
         }
     }

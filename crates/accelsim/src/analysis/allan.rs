@@ -1104,7 +1104,7 @@ fn fit_noise_samples(
         _ => f64::NAN,
     };
     let boot = if options.replicates > 0 {
-        bootstrap(pts, samples, rate_hz, &f.c, deficit, options)
+        bootstrap(pts, samples, rate_hz, &f.c, deficit, options, NEGLIGIBLE)
     } else {
         None
     };
@@ -1338,6 +1338,32 @@ struct Boot {
     replicates: usize,
 }
 
+/// The share of the fitted model's Allan variance, at every fitted τ, that the
+/// bias-instability terms the bootstrap leaves out may carry together ([`negligible_terms`]).
+const NEGLIGIBLE: f64 = 1e-3;
+
+/// Which of the bias-instability terms `terms` (σ, T) the bootstrap may leave out: those
+/// each of whose Allan variance is below `share`/(number of terms) of the fitted model's
+/// c₀/(2τ) + c₁ + c₂τ/3 at every τ of `taus`, so that together they carry under `share`
+/// of it anywhere. A floor far below the white noise over the short τ (an accelerometer
+/// whose floor shows only at hours) has its short-T terms there only to keep the floor
+/// flat where nothing can see it; leaving them out changes each replicate's expected
+/// σ̂²(τ) by under `share`, far within the bootstrap's own ±11 % (40 replicates), and
+/// spares their draws: four terms of two draws a sample each cost most of such a
+/// bootstrap.
+fn negligible_terms(terms: &[(f64, f64)], taus: &[f64], c: &[f64; 3], share: f64) -> Vec<bool> {
+    let each = share / terms.len().max(1) as f64;
+    terms
+        .iter()
+        .map(|&(sigma, t_c)| {
+            taus.iter().all(|&tau| {
+                let model = c[0] / (2.0 * tau) + c[1] + c[2] * tau / 3.0;
+                crate::signal::noise::gm_avar(sigma, t_c, tau) < each * model
+            })
+        })
+        .collect()
+}
+
 fn bootstrap(
     pts: &[(usize, f64, f64)],
     samples: usize,
@@ -1345,6 +1371,7 @@ fn bootstrap(
     c: &[f64; 3],
     deficit: bool,
     options: &FitOptions,
+    negligible: f64,
 ) -> Option<Boot> {
     use crate::model::params::SlowNoise;
     use crate::signal::noise::SlowAxis;
@@ -1376,6 +1403,25 @@ fn bootstrap(
         gauss_markov: (0.0, 0.0),
         random_walk_mps2_rthz: c[2].sqrt(),
     };
+    // The instability terms too small to matter at any fitted τ are left out.
+    let dropped: Vec<(f64, f64)> = if slow.instability_floor_mps2 > 0.0 {
+        let design = crate::signal::noise::InstabilityDesign::new(
+            slow.instability_floor_mps2,
+            slow.instability_band_s,
+        );
+        let taus: Vec<f64> = pts.iter().map(|p| p.1).collect();
+        let small = negligible_terms(&design.terms, &taus, c, negligible);
+        design
+            .terms
+            .iter()
+            .zip(small)
+            .filter(|(_, small)| *small)
+            .map(|(t, _)| *t)
+            .collect()
+    } else {
+        Vec::new()
+    };
+    let keep = |s: f64, t: f64| !dropped.contains(&(s, t));
     // Octave factors: each replicate analysed as it is made; other lists: written out and
     // summed at every start. The same model and draws either way.
     let streamed = StridedReplicate::fits(&factors);
@@ -1385,9 +1431,9 @@ fn bootstrap(
             let mut white = NormalStream::new(options.seed, b, 0, Process::WhiteNoise);
             // The slow terms updated every sample drawn together (`with_bank`): the
             // model's law, a few times faster than the engine's term-by-term draws.
-            let mut slow = slow
-                .is_active()
-                .then(|| SlowAxis::with_bank(&slow, options.seed, b, 0, dt, sigma_w * sigma_w));
+            let mut slow = slow.is_active().then(|| {
+                SlowAxis::with_bank(&slow, options.seed, b, 0, dt, sigma_w * sigma_w, &keep)
+            });
             let vars: Vec<Option<f64>> = if streamed {
                 StridedReplicate::new(&factors).run(n, sigma_w, white, slow)
             } else {
@@ -1929,6 +1975,56 @@ mod tests {
         assert_eq!(without.deficit, 0.0);
         // The modelled range keeps every point of an exact tail (each within 2 s.e.).
         assert_eq!(low_pass_start_modelled(&pts, samples), 0);
+    }
+
+    #[test]
+    fn the_instability_terms_the_bootstrap_leaves_out_carry_under_its_share() {
+        // A floor of 0.65 µg under 150 µg/√Hz of white noise, fitted over 0.032 … 33554 s
+        // (the y axis of a 10⁸-sample ADXL335 record): the terms left out carry, summed,
+        // under 10⁻³ of the model's σ² at every fitted τ, the fast ones among them; a term
+        // that carries more anywhere is kept. With no white noise to hide it, nothing goes.
+        let g = 9.80665;
+        let (nu, floor) = (150e-6 * g, 0.65e-6 * g);
+        let taus: Vec<f64> = (0..21).map(|k| 0.032 * 2f64.powi(k)).collect();
+        let band = (taus[0], taus[20]);
+        let design = crate::signal::noise::InstabilityDesign::new(floor, band);
+        let c = [nu * nu, floor * floor, 0.0];
+        let small = negligible_terms(&design.terms, &taus, &c, NEGLIGIBLE);
+        let model = |tau: f64| c[0] / (2.0 * tau) + c[1] + c[2] * tau / 3.0;
+        let share = |tau: f64, pick: bool| {
+            design
+                .terms
+                .iter()
+                .zip(&small)
+                .filter(|(_, &s)| s == pick)
+                .map(|(&(sg, t), _)| crate::signal::noise::gm_avar(sg, t, tau))
+                .sum::<f64>()
+                / model(tau)
+        };
+        let worst = taus.iter().map(|&t| share(t, true)).fold(0.0, f64::max);
+        let dropped = small.iter().filter(|&&s| s).count();
+        println!(
+            "left out {dropped} of {} terms (the shortest T: {:?}); their largest share {worst:.2e}",
+            design.terms.len(),
+            design.terms.iter().zip(&small).filter(|(_, &s)| s).map(|(t, _)| t.1).collect::<Vec<_>>()
+        );
+        assert!(worst < NEGLIGIBLE, "{worst}");
+        assert!(small[..4].iter().all(|&s| s), "{small:?}");
+        for (k, (&(sg, t), &s)) in design.terms.iter().zip(&small).enumerate() {
+            if !s {
+                let most = taus
+                    .iter()
+                    .map(|&tau| crate::signal::noise::gm_avar(sg, t, tau) / model(tau))
+                    .fold(0.0, f64::max);
+                assert!(
+                    most >= NEGLIGIBLE / design.terms.len() as f64,
+                    "term {k}: {most}"
+                );
+            }
+        }
+        assert!(!small.iter().all(|&s| s), "the floor at long τ is kept");
+        let bare = negligible_terms(&design.terms, &taus, &[0.0, floor * floor, 0.0], NEGLIGIBLE);
+        assert!(bare.iter().all(|&s| !s), "{bare:?}");
     }
 
     #[test]

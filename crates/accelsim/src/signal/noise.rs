@@ -332,6 +332,9 @@ pub(crate) struct AveragedBank {
     draws: Vec<f64>,
 }
 
+/// Which bias-instability terms (σ, T) [`SlowAxis::with_bank`] makes.
+type TermFilter<'a> = dyn Fn(f64, f64) -> bool + 'a;
+
 /// Samples an [`AveragedBank`] makes per batch of draws.
 const BANK_PIECE: usize = 512;
 
@@ -483,7 +486,8 @@ impl SlowAxis {
     /// (each term's exact step and average, [`averaged_gm`]), other random numbers, and a
     /// few times cheaper where those terms dominate the cost. The sum of the two is what a
     /// simulation that need not match [`SlowAxis::new`]'s values (the Allan fit's
-    /// bootstrap) uses.
+    /// bootstrap) uses. Only the bias-instability terms (σ, T) for which `keep(σ, T)` holds
+    /// are made (those left out draw nothing; those kept draw what they would with all).
     pub(crate) fn with_bank(
         noise: &SlowNoise,
         seed: u64,
@@ -491,6 +495,7 @@ impl SlowAxis {
         axis: usize,
         dt_s: f64,
         white_var: f64,
+        keep: &TermFilter<'_>,
     ) -> (SlowAxis, AveragedBank) {
         let mut averaged = Vec::new();
         let ax = Self::build(
@@ -500,13 +505,14 @@ impl SlowAxis {
             axis,
             dt_s,
             white_var,
-            Some(&mut averaged),
+            Some((&mut averaged, keep)),
         );
         let normals = NormalStream::new(seed, part, axis, Process::AveragedInstability);
         (ax, AveragedBank::new(&averaged, dt_s, normals))
     }
 
-    /// [`SlowAxis::new`], the averaged terms' (σ, T) put in `bank` instead where given.
+    /// [`SlowAxis::new`]; where `bank` is given, the averaged terms' (σ, T) put in its list
+    /// instead, and only the instability terms its filter keeps made.
     fn build(
         noise: &SlowNoise,
         seed: u64,
@@ -514,7 +520,7 @@ impl SlowAxis {
         axis: usize,
         dt_s: f64,
         white_var: f64,
-        mut bank: Option<&mut Vec<(f64, f64)>>,
+        mut bank: Option<(&mut Vec<(f64, f64)>, &TermFilter<'_>)>,
     ) -> SlowAxis {
         let mut terms = Vec::new();
         let mut gm = |sigma: f64, t_c: f64, process: Process| {
@@ -541,10 +547,13 @@ impl SlowAxis {
             let d = InstabilityDesign::new(noise.instability_floor_mps2, noise.instability_band_s);
             for (k, &(s, t)) in d.terms.iter().enumerate() {
                 let process = Process::Instability(k as u8);
+                if bank.as_ref().is_some_and(|(_, keep)| !keep(s, t)) {
+                    continue;
+                }
                 if pow2_floor(t / (16.0 * dt_s)) == 1 {
                     // Updated every sample: average it over the sample interval.
                     match bank.as_mut() {
-                        Some(b) => b.push((s, t)),
+                        Some((b, _)) => b.push((s, t)),
                         None => averaged.push((s, t, process)),
                     }
                 } else {
@@ -1011,7 +1020,7 @@ mod tests {
         };
         let n = 1usize << 20;
         let whole = SlowAxis::new(&noise, 3, 0, 0, 1.0, 0.0);
-        let (mut ax, mut bank) = SlowAxis::with_bank(&noise, 3, 0, 0, 1.0, 0.0);
+        let (mut ax, mut bank) = SlowAxis::with_bank(&noise, 3, 0, 0, 1.0, 0.0, &|_, _| true);
         let averaged = |a: &SlowAxis| {
             a.terms
                 .iter()

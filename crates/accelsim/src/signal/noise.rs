@@ -1012,13 +1012,7 @@ mod tests {
         // As the test below, the terms updated every sample drawn by an AveragedBank: the
         // axis and the bank together keep the floor (1e-4 over 1 … 1000 s at 1 Hz), and the
         // bank holds the terms the axis left out.
-        let noise = SlowNoise {
-            instability_floor_mps2: 1e-4,
-            instability_band_s: (1.0, 1000.0),
-            gauss_markov: (0.0, 0.0),
-            random_walk_mps2_rthz: 0.0,
-        };
-        let n = 1usize << 20;
+        let noise = one_hertz_floor();
         let whole = SlowAxis::new(&noise, 3, 0, 0, 1.0, 0.0);
         let (mut ax, mut bank) = SlowAxis::with_bank(&noise, 3, 0, 0, 1.0, 0.0, &|_, _| true);
         let averaged = |a: &SlowAxis| {
@@ -1031,14 +1025,31 @@ mod tests {
         assert_eq!(averaged(&ax), 0);
         assert_eq!(ax.terms.len() + averaged(&whole), whole.terms.len());
         assert_eq!(bank.groups.len(), averaged(&whole).div_ceil(4));
-        let mut y = vec![0.0; n];
+        let mut y = vec![0.0; 1 << 20];
         ax.fill(&mut y);
         bank.add_to(&mut y);
+        assert_floor_flat("banked floor", &y);
+    }
+
+    /// A floor of 1e-4 m/s² over 1 … 1000 s, nothing else.
+    fn one_hertz_floor() -> SlowNoise {
+        SlowNoise {
+            instability_floor_mps2: 1e-4,
+            instability_band_s: (1.0, 1000.0),
+            gauss_markov: (0.0, 0.0),
+            random_walk_mps2_rthz: 0.0,
+        }
+    }
+
+    /// ADEV of the 1 Hz record `y` of [`one_hertz_floor`] at τ = 1, 2, 4 s within 2 % plus
+    /// 3 standard errors of it (flicker EDF ≈ 5N/(4m)).
+    fn assert_floor_flat(label: &str, y: &[f64]) {
+        let n = y.len();
         for m in [1usize, 2, 4] {
-            let got = adev(&y, m) / 1e-4;
+            let got = adev(y, m) / 1e-4;
             let se = 1.0 / (2.0 * 5.0 * n as f64 / (4.0 * m as f64)).sqrt();
             println!(
-                "banked floor m {m}: ADEV / floor = {got:.4} (allowed 1 ± {:.4})",
+                "{label} m {m}: ADEV / floor = {got:.4} (allowed 1 ± {:.4})",
                 0.02 + 3.0 * se
             );
             assert!((got - 1.0).abs() < 0.02 + 3.0 * se, "m {m}: {got}");
@@ -1050,21 +1061,10 @@ mod tests {
         // Floor 1e-4 over 1 … 1000 s at 1 Hz (where point-sampled terms overshot ADEV(1 s)
         // by 1.67×): measured ADEV at τ = 1, 2, 4 s within 2 % plus 3 standard errors
         // (flicker EDF ≈ 5N/(4m) at N = 2²⁰).
-        let noise = SlowNoise {
-            instability_floor_mps2: 1e-4,
-            instability_band_s: (1.0, 1000.0),
-            gauss_markov: (0.0, 0.0),
-            random_walk_mps2_rthz: 0.0,
-        };
-        let n = 1usize << 20;
-        let mut ax = SlowAxis::new(&noise, 3, 0, 0, 1.0, 0.0);
-        let mut y = vec![0.0; n];
+        let mut ax = SlowAxis::new(&one_hertz_floor(), 3, 0, 0, 1.0, 0.0);
+        let mut y = vec![0.0; 1 << 20];
         ax.fill(&mut y);
-        for m in [1usize, 2, 4] {
-            let got = adev(&y, m) / 1e-4;
-            let se = 1.0 / (2.0 * 5.0 * n as f64 / (4.0 * m as f64)).sqrt();
-            assert!((got - 1.0).abs() < 0.02 + 3.0 * se, "m {m}: {got}");
-        }
+        assert_floor_flat("floor", &y);
     }
 
     /// The former fill, one update instant at a time (each due term advanced by a call,

@@ -1010,9 +1010,10 @@ fn npy_data(
         path: name.to_string(),
         source,
     };
-    // Whole rows at a time, 1 MiB or so per read (parsed in pieces that stay in cache); a second thread reads the next part of
-    // the file while this one parses (reads of the same sizes as one thread would make:
-    // the rest of the first part after the header, then whole parts).
+    // Whole rows at a time, 1 MiB or so per read (parsed in pieces that stay in cache); a
+    // second thread reads the next part of the file while this one parses (reads of the
+    // same sizes as one thread would make: the rest of the first part after the header,
+    // then whole parts).
     let size = 8 * cols * (1 + (1 << 17) / cols);
     let first = size.saturating_sub(pending.len()).max(1);
     std::thread::scope(|scope| {

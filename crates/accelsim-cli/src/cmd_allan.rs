@@ -28,8 +28,8 @@ pub struct Args {
     /// Recording: CSV or NPY.
     file: PathBuf,
     /// Column(s) to analyse, comma-separated (default: every ax, ay, az column, with or
-    /// without _g/_mps2), each once. NPY columns are named 0, 1, 2, …; accelsim's own
-    /// four-column NPY also t_s, ax, ay, az.
+    /// without _g/_mps2), each once, and not the time column the rate is read from. NPY
+    /// columns are named 0, 1, 2, …; accelsim's own four-column NPY also t_s, ax, ay, az.
     #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
     column: Vec<String>,
     #[command(flatten)]

@@ -276,6 +276,14 @@ pub enum RecordingError {
         /// The second request.
         column: String,
     },
+    /// A column selected for analysis is the time column the sample rate is read from.
+    #[error("{path}: column `{column}` is the time column the sample rate is read from, not an acceleration; choose the acceleration columns, or give the rate (--rate) to analyse it as data")]
+    TimeColumnChosen {
+        /// File.
+        path: String,
+        /// The column, as the file or its report names it.
+        column: String,
+    },
     /// No column was selected and none looks like acceleration.
     #[error("{path}: no acceleration column (ax, ay, az, optionally with _g or _mps2) to pick by default; choose one; available: {}", available.join(", "))]
     NoDefaultColumn {
@@ -687,6 +695,13 @@ fn wanted(
         RateSpec::Auto => columns.iter().position(|c| c == "t_s"),
         RateSpec::Hz(_) => None,
     };
+    // The time column read as acceleration would be a ramp of seconds taken for m/s².
+    if let Some(t) = time.filter(|t| idx.contains(t)) {
+        return Err(RecordingError::TimeColumnChosen {
+            path: path.to_string(),
+            column: shorten(labels.get(t).unwrap_or(&columns[t])),
+        });
+    }
     Ok((idx, time))
 }
 
@@ -2385,6 +2400,35 @@ mod tests {
         let mut v = vec![1.0; 2049];
         assert_eq!(scale_checked(&mut v, 3.0), None);
         assert!(v.iter().all(|&x| x == 3.0));
+    }
+
+    #[test]
+    fn the_time_column_is_not_analysed_as_acceleration() {
+        // Asked for by name, or made the time column while it is a default column: refused,
+        // named; with the rate given, the same column is data like any other.
+        let csv = "t_s,az_g\n0,1\n0.01,1\n0.02,1\n0.03,1\n";
+        let with = |columns: &[&str], rate: RateSpec| ReadOptions {
+            columns: columns.iter().map(|c| c.to_string()).collect(),
+            rate,
+            ..ReadOptions::default()
+        };
+        let cases = [
+            (with(&["t_s"], RateSpec::Auto), "t_s"),
+            (with(&["az_g", "t_s"], RateSpec::Auto), "t_s"),
+            (with(&[], RateSpec::TimeColumn("az_g".into())), "az_g"),
+        ];
+        for (opts, name) in cases {
+            match read_bytes(csv.as_bytes(), "r.csv", &opts).unwrap_err() {
+                RecordingError::TimeColumnChosen { column, .. } => assert_eq!(column, name),
+                e => panic!("{e}"),
+            }
+        }
+        let opts = ReadOptions {
+            unit: ColumnUnit::Mps2,
+            ..with(&["t_s"], RateSpec::Hz(100.0))
+        };
+        let r = read_bytes(csv.as_bytes(), "r.csv", &opts).unwrap();
+        assert_eq!(r.channels[0].samples_mps2, vec![0.0, 0.01, 0.02, 0.03]);
     }
 
     #[test]

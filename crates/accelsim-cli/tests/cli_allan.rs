@@ -177,25 +177,30 @@ fn csv_and_npy_of_known_white_noise_give_its_density() {
     assert_eq!(number_after(&out_rate, NU_LABEL), got);
 }
 
+/// `accelsim simulate ADXL335 --duration D --rate R -o OUT` in `dir`.
+fn simulate_in(dir: &Path, duration: &str, rate: &str, out: &str) {
+    ok_in(
+        dir,
+        &[
+            "simulate",
+            "ADXL335",
+            "--duration",
+            duration,
+            "--rate",
+            rate,
+            "-o",
+            out,
+        ],
+    );
+}
+
 #[test]
 fn reads_what_simulate_writes() {
     // Only that the files are read and agree: the simulator's noise model is not under
     // test here.
     let dir = tempfile::tempdir().unwrap();
     for f in ["s.csv", "s.npy"] {
-        ok_in(
-            dir.path(),
-            &[
-                "simulate",
-                "ADXL335",
-                "--duration",
-                "20s",
-                "--rate",
-                "100Hz",
-                "-o",
-                f,
-            ],
-        );
+        simulate_in(dir.path(), "20s", "100Hz", f);
     }
     let a = ok_in(dir.path(), &["allan", "s.csv"]);
     assert!(
@@ -383,19 +388,7 @@ fn two_samples_say_what_cannot_be_estimated() {
 #[test]
 fn columns_read_one_at_a_time_give_the_same_report() {
     let dir = tempfile::tempdir().unwrap();
-    ok_in(
-        dir.path(),
-        &[
-            "simulate",
-            "ADXL335",
-            "--duration",
-            "30s",
-            "--rate",
-            "200Hz",
-            "-o",
-            "s.npy",
-        ],
-    );
+    simulate_in(dir.path(), "30s", "200Hz", "s.npy");
     let args = [
         "allan",
         "s.npy",
@@ -420,19 +413,7 @@ fn columns_read_one_at_a_time_give_the_same_report() {
 fn a_recording_through_a_fifo_reads_as_the_file() {
     let dir = tempfile::tempdir().unwrap();
     for f in ["s.csv", "s.npy"] {
-        ok_in(
-            dir.path(),
-            &[
-                "simulate",
-                "ADXL335",
-                "--duration",
-                "20s",
-                "--rate",
-                "100Hz",
-                "-o",
-                f,
-            ],
-        );
+        simulate_in(dir.path(), "20s", "100Hz", f);
         let fifo = dir.path().join(format!("fifo-{f}"));
         assert!(std::process::Command::new("mkfifo")
             .arg(&fifo)
@@ -486,19 +467,7 @@ fn a_recording_through_a_fifo_reads_as_the_file() {
 #[test]
 fn a_fit_that_misses_its_points_is_flagged() {
     let dir = tempfile::tempdir().unwrap();
-    ok_in(
-        dir.path(),
-        &[
-            "simulate",
-            "ADXL335",
-            "--duration",
-            "120s",
-            "--rate",
-            "1kHz",
-            "-o",
-            "s.npy",
-        ],
-    );
+    simulate_in(dir.path(), "120s", "1kHz", "s.npy");
     let common = [
         "allan",
         "s.npy",

@@ -225,21 +225,13 @@ fn par_for_each<T: Send>(out: &mut [T], work: usize, f: impl Fn(usize, &mut T) +
         }
         return;
     }
-    let items: Vec<std::sync::Mutex<Option<&mut T>>> = out
-        .iter_mut()
-        .map(|o| std::sync::Mutex::new(Some(o)))
-        .collect();
-    let next = std::sync::atomic::AtomicUsize::new(0);
+    let items = std::sync::Mutex::new(out.iter_mut().enumerate());
     std::thread::scope(|scope| {
         for _ in 0..threads {
             scope.spawn(|| loop {
-                let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                let Some(slot) = items.get(i) else { break };
-                let o = slot
-                    .lock()
-                    .expect("no thread panics")
-                    .take()
-                    .expect("taken once");
+                // The lock is held only to take the next item.
+                let next = items.lock().expect("no thread panics").next();
+                let Some((i, o)) = next else { break };
                 f(i, o);
             });
         }
@@ -1403,25 +1395,19 @@ fn bootstrap(
         gauss_markov: (0.0, 0.0),
         random_walk_mps2_rthz: c[2].sqrt(),
     };
-    // The instability terms too small to matter at any fitted τ are left out.
-    let dropped: Vec<(f64, f64)> = if slow.instability_floor_mps2 > 0.0 {
+    // The instability terms too small to matter at any fitted τ are left out (by their
+    // index in the floor's design, which the replicates' axes make again).
+    let small: Vec<bool> = if slow.instability_floor_mps2 > 0.0 {
         let design = crate::signal::noise::InstabilityDesign::new(
             slow.instability_floor_mps2,
             slow.instability_band_s,
         );
         let taus: Vec<f64> = pts.iter().map(|p| p.1).collect();
-        let small = negligible_terms(&design.terms, &taus, c, negligible);
-        design
-            .terms
-            .iter()
-            .zip(small)
-            .filter(|(_, small)| *small)
-            .map(|(t, _)| *t)
-            .collect()
+        negligible_terms(&design.terms, &taus, c, negligible)
     } else {
         Vec::new()
     };
-    let keep = |s: f64, t: f64| !dropped.contains(&(s, t));
+    let keep = |k: usize| !small.get(k).copied().unwrap_or(false);
     // Octave factors: each replicate analysed as it is made; other lists: written out and
     // summed at every start. The same model and draws either way.
     let streamed = StridedReplicate::fits(&factors);

@@ -487,30 +487,22 @@ impl TimeSummary {
         let scale = self.scale;
         let (mut lo, mut hi) = ([self.lo; 4], [self.hi; 4]);
         let mut increasing = self.increasing;
-        let steps = |a: &[f64], b: &[f64], lo: &mut f64, hi: &mut f64, inc: &mut bool| {
-            for (&p, &t) in a.iter().zip(b) {
-                let dt = (t - p) * scale;
-                *inc &= (t > p) & dt.is_finite();
-                *lo = if dt < *lo { dt } else { *lo };
-                *hi = if dt > *hi { dt } else { *hi };
-            }
+        // The step from p to t, into one lane's smallest and largest.
+        let step = |p: f64, t: f64, lo: &mut f64, hi: &mut f64, inc: &mut bool| {
+            let dt = (t - p) * scale;
+            *inc &= (t > p) & dt.is_finite();
+            *lo = if dt < *lo { dt } else { *lo };
+            *hi = if dt > *hi { dt } else { *hi };
         };
         let body = rest.len() / 4 * 4;
         for (a, b) in ts[..body].chunks_exact(4).zip(rest[..body].chunks_exact(4)) {
             for l in 0..4 {
-                let dt = (b[l] - a[l]) * scale;
-                increasing &= (b[l] > a[l]) & dt.is_finite();
-                lo[l] = if dt < lo[l] { dt } else { lo[l] };
-                hi[l] = if dt > hi[l] { dt } else { hi[l] };
+                step(a[l], b[l], &mut lo[l], &mut hi[l], &mut increasing);
             }
         }
-        steps(
-            &ts[body..],
-            &rest[body..],
-            &mut lo[0],
-            &mut hi[0],
-            &mut increasing,
-        );
+        for (&p, &t) in ts[body..].iter().zip(&rest[body..]) {
+            step(p, t, &mut lo[0], &mut hi[0], &mut increasing);
+        }
         self.lo = lo
             .into_iter()
             .fold(f64::INFINITY, |m, v| if v < m { v } else { m });
@@ -915,13 +907,7 @@ fn read_npy_pass(
     // A regular file of a million rows or more whose size is the shape's: read in two
     // halves side by side. Otherwise (a pipe, a short file, a size the shape does not
     // match, whose error the stream gives) in one stream.
-    let data_start = {
-        use std::io::Seek;
-        f.file()
-            .stream_position()
-            .ok()
-            .and_then(|p| p.checked_sub(pending.len() as u64))
-    };
+    let data_start = data_start(&f, &pending).ok();
     let whole = f
         .file()
         .metadata()
@@ -1011,6 +997,25 @@ fn npy_open(
     Ok((f, pending, rows, cols))
 }
 
+/// Values per read of an NPY file's rows (1 MiB or so).
+const READ_VALUES: usize = 1 << 17;
+/// Values per piece parsed at a time (128 KiB or so, so that a piece stays in cache while
+/// it is checked and its columns gathered).
+const PARSE_VALUES: usize = 1 << 14;
+
+/// Whole rows of `cols` values that hold at least `values` values (at least one row).
+fn rows_for(values: usize, cols: usize) -> usize {
+    1 + values / cols
+}
+
+/// Where an NPY file's data start: its position after the header was read, less the data
+/// bytes read with the header (`pending`).
+fn data_start(f: &crate::files::Capped, pending: &[u8]) -> std::io::Result<u64> {
+    use std::io::Seek;
+    let mut file = f.file();
+    Ok(file.stream_position()? - pending.len() as u64)
+}
+
 /// The data of an NPY file from `f` on (after `pending`, data bytes already read), in
 /// order, to `cols_read` (which checks it) and then, whole rows at a time, to `rows`.
 fn npy_data(
@@ -1029,7 +1034,7 @@ fn npy_data(
     // second thread reads the next part of the file while this one parses (reads of the
     // same sizes as one thread would make: the rest of the first part after the header,
     // then whole parts).
-    let size = 8 * cols * (1 + (1 << 17) / cols);
+    let size = 8 * cols * rows_for(READ_VALUES, cols);
     let first = size.saturating_sub(pending.len()).max(1);
     std::thread::scope(|scope| {
         let (tx, rx) = std::sync::mpsc::sync_channel::<std::io::Result<Vec<u8>>>(4);
@@ -1357,7 +1362,7 @@ impl NpyColumns {
     /// Whole rows of data bytes. Every value (kept or not) must be finite.
     fn push(&mut self, data: &[u8]) -> Result<(), RecordingError> {
         // In pieces of about 128 KiB, each checked and gathered while it is in cache.
-        let piece = 8 * self.cols * (1 + (1 << 14) / self.cols);
+        let piece = 8 * self.cols * rows_for(PARSE_VALUES, self.cols);
         for p in data.chunks(piece) {
             self.push_piece(p)?;
         }
@@ -1431,7 +1436,7 @@ impl NpyColumns {
                     to: usize|
          -> Result<(), HalfError> {
             let row_bytes = 8 * cols;
-            let step = 1 + (1 << 17) / cols;
+            let step = rows_for(READ_VALUES, cols);
             let (mut buf, mut scratch) = (Vec::new(), Vec::new());
             let mut at = from;
             while at < to {
@@ -1439,7 +1444,7 @@ impl NpyColumns {
                 buf.resize(n * row_bytes, 0);
                 read_at(file, &mut buf, data_start + (at * row_bytes) as u64)
                     .map_err(HalfError::Io)?;
-                let piece = 1 + (1 << 14) / cols;
+                let piece = rows_for(PARSE_VALUES, cols);
                 for (k, p) in buf.chunks(piece * row_bytes).enumerate() {
                     let r0 = at - from + k * piece;
                     let mut sub: Vec<Option<&mut [f64]>> = outs
@@ -1938,12 +1943,7 @@ impl NpyStream {
             source,
         };
         let meta = file.file().metadata().map_err(io_err)?;
-        // Where the data starts: after the header (what was read, less the data read).
-        let data_start = {
-            use std::io::Seek;
-            let mut f = file.file();
-            f.stream_position().map_err(io_err)? - pending.len() as u64
-        };
+        let data_start = data_start(&file, &pending).map_err(io_err)?;
         // The errors of the column selection, as the reader gives them before any data.
         NpyColumns::new(rows, cols, &name, opts, true, false)?;
         let columns: Vec<String> = (0..cols).map(|c| c.to_string()).collect();

@@ -332,8 +332,9 @@ pub(crate) struct AveragedBank {
     draws: Vec<f64>,
 }
 
-/// Which bias-instability terms (σ, T) [`SlowAxis::with_bank`] makes.
-type TermFilter<'a> = dyn Fn(f64, f64) -> bool + 'a;
+/// Which bias-instability terms [`SlowAxis::with_bank`] makes, by their index k in the
+/// floor's design ([`InstabilityDesign::terms`]).
+type TermFilter<'a> = dyn Fn(usize) -> bool + 'a;
 
 /// Samples an [`AveragedBank`] makes per batch of draws.
 const BANK_PIECE: usize = 512;
@@ -486,8 +487,8 @@ impl SlowAxis {
     /// (each term's exact step and average, [`averaged_gm`]), other random numbers, and a
     /// few times cheaper where those terms dominate the cost. The sum of the two is what a
     /// simulation that need not match [`SlowAxis::new`]'s values (the Allan fit's
-    /// bootstrap) uses. Only the bias-instability terms (σ, T) for which `keep(σ, T)` holds
-    /// are made (those left out draw nothing; those kept draw what they would with all).
+    /// bootstrap) uses. Only the bias-instability terms k for which `keep(k)` holds are made
+    /// (those left out draw nothing; those kept draw what they would with all).
     pub(crate) fn with_bank(
         noise: &SlowNoise,
         seed: u64,
@@ -547,7 +548,7 @@ impl SlowAxis {
             let d = InstabilityDesign::new(noise.instability_floor_mps2, noise.instability_band_s);
             for (k, &(s, t)) in d.terms.iter().enumerate() {
                 let process = Process::Instability(k as u8);
-                if bank.as_ref().is_some_and(|(_, keep)| !keep(s, t)) {
+                if bank.as_ref().is_some_and(|(_, keep)| !keep(k)) {
                     continue;
                 }
                 if pow2_floor(t / (16.0 * dt_s)) == 1 {
@@ -1014,7 +1015,7 @@ mod tests {
         // bank holds the terms the axis left out.
         let noise = one_hertz_floor();
         let whole = SlowAxis::new(&noise, 3, 0, 0, 1.0, 0.0);
-        let (mut ax, mut bank) = SlowAxis::with_bank(&noise, 3, 0, 0, 1.0, 0.0, &|_, _| true);
+        let (mut ax, mut bank) = SlowAxis::with_bank(&noise, 3, 0, 0, 1.0, 0.0, &|_| true);
         let averaged = |a: &SlowAxis| {
             a.terms
                 .iter()

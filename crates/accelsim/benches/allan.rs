@@ -1,15 +1,18 @@
 //! Overlapping Allan deviation of a 10⁸-sample record at every octave τ.
 //!
-//! Run: `cargo bench -p accelsim --bench allan`. Two benchmarks: the whole
-//! `overlapping_adev` (mean removal, compensated cumulative sum, all 26 octave τ), and the
-//! octave sweep alone on a precomputed cumulative sum. The record (800 MB, plus 800 MB of
+//! Run: `cargo bench -p accelsim --bench allan` (a filter such as `-- bootstrap` runs one
+//! case). The whole `overlapping_adev` (mean removal, compensated cumulative sum, all 26
+//! octave τ); the octave sweep alone on a precomputed cumulative sum; the cumulative sum
+//! alone; and the noise fit over τ ≥ 64 samples with its default parametric bootstrap (40
+//! replicates of 2.5·10⁷ samples: the fit's cost on a filtered 10⁸-sample column, such as
+//! `accelsim allan` fits on the ADXL335's z axis). The record (800 MB, plus 800 MB of
 //! cumulative sum) is white noise of 1 g offset, 150 µg/√Hz at 1 kHz.
 
 use std::hint::black_box;
 use std::time::Duration;
 
 use accelsim::analysis::allan::{
-    cumulative_sum, oavar_from_cumsum, octave_factors, overlapping_adev,
+    cumulative_sum, fit_noise_with, oavar_from_cumsum, octave_factors, overlapping_adev, FitOptions,
 };
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use rand::SeedableRng;
@@ -52,6 +55,16 @@ fn bench(c: &mut Criterion) {
     });
     g.bench_function("cumulative_sum", |b| {
         b.iter(|| cumulative_sum(black_box(&y)))
+    });
+    // The fit from τ = 64 samples on: its bootstrap simulates 40 records of 10⁸/4 samples
+    // (the shortest τ fitted, 64, is 16 of the records' own).
+    let est: Vec<_> = overlapping_adev(&y, RATE_HZ, &factors)
+        .unwrap()
+        .into_iter()
+        .filter(|e| e.0 >= 64)
+        .collect();
+    g.bench_function("noise_fit_bootstrap_from_64", |b| {
+        b.iter(|| fit_noise_with(black_box(&y), RATE_HZ, &est, &FitOptions::default()).unwrap())
     });
     g.finish();
 }

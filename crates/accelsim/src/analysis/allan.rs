@@ -1138,17 +1138,31 @@ struct StridedTau {
     terms: usize,
 }
 
-/// `out[i]` = `base` + y₀ + … + y_i, in four quarters whose running sums proceed side by
-/// side (each quarter's sum then offset by the total before it), so that the additions do
-/// not wait on each other one by one. Returns the last value (`base` if `y` is empty).
-fn running_sum(base: f64, y: &[f64], out: &mut [f64]) -> f64 {
+/// `out[i]` = `base` + a·y₀ + … + a·y_i, in four quarters whose running sums proceed side
+/// by side (each quarter's sum then offset by the total before it), so that the additions
+/// do not wait on each other one by one. Returns the last value (`base` if `y` is empty).
+/// Each a·y_j is the product rounded once, as if `y` had been scaled first (a = 1 adds y
+/// as it is).
+#[inline(always)]
+fn running_sum(base: f64, a: f64, y: &[f64], out: &mut [f64]) -> f64 {
     // Four quarters of q values each; the rest (all of `y` when q = 0) one by one after.
     let q = y.len() / 4;
     let mut acc = [0.0f64; 4];
-    for i in 0..q {
-        for l in 0..4 {
-            acc[l] += y[l * q + i];
-            out[l * q + i] = acc[l];
+    {
+        // The quarters as slices of their own, so that no index is checked in the loop.
+        let (y0, y1, y2, y3) = (&y[..q], &y[q..2 * q], &y[2 * q..3 * q], &y[3 * q..4 * q]);
+        let (o0, rest) = out[..4 * q].split_at_mut(q);
+        let (o1, rest) = rest.split_at_mut(q);
+        let (o2, o3) = rest.split_at_mut(q);
+        for i in 0..q {
+            acc[0] += a * y0[i];
+            o0[i] = acc[0];
+            acc[1] += a * y1[i];
+            o1[i] = acc[1];
+            acc[2] += a * y2[i];
+            o2[i] = acc[2];
+            acc[3] += a * y3[i];
+            o3[i] = acc[3];
         }
     }
     let mut t = base;
@@ -1163,7 +1177,7 @@ fn running_sum(base: f64, y: &[f64], out: &mut [f64]) -> f64 {
         }
     }
     for (o, v) in out[4 * q..].iter_mut().zip(&y[4 * q..]) {
-        t += v;
+        t += a * v;
         *o = t;
     }
     t
@@ -1212,6 +1226,42 @@ impl StridedReplicate {
     /// The Allan variance at each factor (`None` where the record holds no term) of `n`
     /// samples σ_w·ε + slow, ε the draws of `white` and slow the values of `slow` (none: 0).
     fn run(
+        self,
+        n: usize,
+        sigma_w: f64,
+        white: crate::signal::normals::NormalStream,
+        slow: Option<(
+            crate::signal::noise::SlowAxis,
+            crate::signal::noise::AveragedBank,
+        )>,
+    ) -> Vec<Option<f64>> {
+        #[cfg(target_arch = "x86_64")]
+        if crate::signal::wide::avx2() {
+            // SAFETY: the CPU has AVX2 (`wide::avx2`).
+            return unsafe { self.run_avx2(n, sigma_w, white, slow) };
+        }
+        self.run_body(n, sigma_w, white, slow)
+    }
+
+    /// [`StridedReplicate::run`] compiled for AVX2 (`signal::wide`: the same operations,
+    /// the same bits).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn run_avx2(
+        self,
+        n: usize,
+        sigma_w: f64,
+        white: crate::signal::normals::NormalStream,
+        slow: Option<(
+            crate::signal::noise::SlowAxis,
+            crate::signal::noise::AveragedBank,
+        )>,
+    ) -> Vec<Option<f64>> {
+        self.run_body(n, sigma_w, white, slow)
+    }
+
+    #[inline(always)]
+    fn run_body(
         mut self,
         n: usize,
         sigma_w: f64,
@@ -1223,7 +1273,6 @@ impl StridedReplicate {
     ) -> Vec<Option<f64>> {
         let mut y = vec![0.0; REPLICATE_CHUNK];
         let mut extra = vec![0.0; REPLICATE_CHUNK];
-        let mut block = vec![0.0; REPLICATE_CHUNK];
         let mut total = 0.0f64;
         // Blocks of S on the global grid [bC, (b + 1)C): the first holds S_0 = 0.
         let mut k0 = 0;
@@ -1232,20 +1281,21 @@ impl StridedReplicate {
             let len = REPLICATE_CHUNK.min(n + 1 - k0);
             let new = len - first;
             white.fill(&mut y[..new]);
-            if let Some((axis, bank)) = slow.as_mut() {
+            let scale = if let Some((axis, bank)) = slow.as_mut() {
                 axis.fill(&mut extra[..new]);
                 bank.add_to(&mut extra[..new]);
                 for (v, e) in y[..new].iter_mut().zip(&extra[..new]) {
                     *v = sigma_w * *v + e;
                 }
+                1.0
             } else {
-                for v in &mut y[..new] {
-                    *v *= sigma_w;
-                }
-            }
-            block[0] = 0.0;
-            total = running_sum(total, &y[..new], &mut block[first..len]);
-            self.push_block(k0, &block[..len]);
+                sigma_w
+            };
+            // S of the block, written straight into level 0.
+            let level0 = self.level_room(0, len);
+            level0[0] = 0.0;
+            total = running_sum(total, scale, &y[..new], &mut level0[first..]);
+            self.push_block(k0);
             k0 += len;
         }
         self.taus
@@ -1259,29 +1309,49 @@ impl StridedReplicate {
             .collect()
     }
 
-    /// S_{k0}, S_{k0+1}, … = `s`, `k0` a multiple of `s.len()` (a power of two) unless it
-    /// is the record's last block: each level takes those on its grid, then each factor a
-    /// term for each of its level's new values that has both lags behind it.
-    fn push_block(&mut self, k0: usize, s: &[f64]) {
-        for l in 0..self.levels.len() {
-            let step = 1usize << l;
-            // The first index ≥ k0 on the level's grid, as a position in `s`.
-            let start = k0.div_ceil(step) * step - k0;
-            let buf = &mut self.levels[l];
+    /// Level `l`'s room for `len` new values, after its history (the last
+    /// [`PYRAMID_HISTORY`] values it holds, moved to its front).
+    #[inline(always)]
+    fn level_room(&mut self, l: usize, len: usize) -> &mut [f64] {
+        let buf = &mut self.levels[l];
+        buf.drain(..buf.len() - PYRAMID_HISTORY);
+        buf.resize(PYRAMID_HISTORY + len, 0.0);
+        &mut buf[PYRAMID_HISTORY..]
+    }
+
+    /// Level 0's new values S_{k0}, S_{k0+1}, … made (in its [`Self::level_room`]), `k0` a
+    /// multiple of their number (a power of two) unless they are the record's last block:
+    /// each level above takes those on its grid, then each factor a term for each of its
+    /// level's new values that has both lags behind it.
+    /// Tests: S_{k0}, S_{k0+1}, … = `s` given ([`Self::push_block`] on them).
+    #[cfg(test)]
+    fn push_values(&mut self, k0: usize, s: &[f64]) {
+        self.level_room(0, s.len()).copy_from_slice(s);
+        self.push_block(k0);
+    }
+
+    #[inline(always)]
+    fn push_block(&mut self, k0: usize) {
+        // Level ℓ ≥ 1 takes every other value of level ℓ − 1's new ones: those at the
+        // multiples of 2^ℓ. Each is copied into room made first: pushing value by value,
+        // `extend` kept the length in memory and cost more than the sums.
+        for l in 1..self.levels.len() {
+            let (lower, upper) = self.levels.split_at_mut(l);
+            let buf = &mut upper[0];
             let keep = buf.len() - PYRAMID_HISTORY;
             buf.drain(..keep);
-            if start < s.len() {
-                // Copied into room made first (a plain copy for level 0): pushing value by
-                // value, `extend` kept the length in memory and cost more than the sums.
-                let at = buf.len();
-                buf.resize(at + (s.len() - start).div_ceil(step), 0.0);
-                if step == 1 {
-                    buf[at..].copy_from_slice(&s[start..]);
-                } else {
-                    for (o, v) in buf[at..].iter_mut().zip(s[start..].iter().step_by(step)) {
-                        *o = *v;
-                    }
-                }
+            let at = buf.len();
+            let src = &lower[l - 1][PYRAMID_HISTORY..];
+            // src[0] is S at the first multiple g·2^(ℓ−1) ≥ k0; the level's values are
+            // those of even g.
+            let src = &src[(k0.div_ceil(1 << (l - 1)) & 1).min(src.len())..];
+            buf.resize(at + src.len().div_ceil(2), 0.0);
+            let pairs = src.chunks_exact(2);
+            if let Some(&v) = pairs.remainder().first() {
+                buf[at + src.len() / 2] = v;
+            }
+            for (o, p) in buf[at..].iter_mut().zip(pairs) {
+                *o = p[0];
             }
         }
         for t in &mut self.taus {
@@ -2121,7 +2191,7 @@ mod tests {
         let mut rep = StridedReplicate::new(&factors);
         let mut k = 0;
         for piece in s.chunks(1024) {
-            rep.push_block(k, piece);
+            rep.push_values(k, piece);
             k += piece.len();
         }
         let full = oavar_many(&cumulative_sum(&y), &factors);
@@ -2169,7 +2239,7 @@ mod tests {
             NormalStream::from_key(9).fill(&mut y);
             y.iter_mut().for_each(|v| *v *= sigma);
             let mut rep = StridedReplicate::new(&factors);
-            rep.push_block(0, &plain_cumsum(&y));
+            rep.push_values(0, &plain_cumsum(&y));
             for (t, g) in rep.taus.iter().zip(&got) {
                 let want =
                     (t.terms > 0).then(|| t.sum / (2.0 * (t.m * t.m) as f64 * t.terms as f64));
@@ -2185,13 +2255,45 @@ mod tests {
         for len in [0usize, 3, 4, 4096, 4099] {
             let y: Vec<f64> = (0..len).map(|i| ((i * 7919) % 101) as f64 - 50.3).collect();
             let mut out = vec![0.0; len];
-            let last = running_sum(2.5, &y, &mut out);
+            let last = running_sum(2.5, 1.0, &y, &mut out);
             let mut t = 2.5;
             for (o, v) in out.iter().zip(&y) {
                 t += v;
                 assert!((o - t).abs() <= 1e-9 * t.abs().max(1.0), "len {len}");
             }
             assert!((last - t).abs() <= 1e-9 * t.abs().max(1.0));
+        }
+    }
+
+    #[test]
+    fn a_replicate_has_the_same_bits_on_either_path() {
+        use crate::model::params::SlowNoise;
+        use crate::signal::noise::SlowAxis;
+        use crate::signal::normals::NormalStream;
+        if !crate::signal::wide::has_avx2() {
+            eprintln!("no AVX2 here: one path only");
+            return;
+        }
+        let (n, sigma_w) = (5 * REPLICATE_CHUNK + 77, 0.3);
+        let factors = [16usize, 32, 64, 256, 4096];
+        let slow = SlowNoise {
+            instability_floor_mps2: 0.02,
+            instability_band_s: (0.05, 50.0),
+            gauss_markov: (0.0, 0.0),
+            random_walk_mps2_rthz: 0.01,
+        };
+        let run = |with_slow: bool| {
+            let axis = with_slow
+                .then(|| SlowAxis::with_bank(&slow, 1, 2, 0, 1e-3, sigma_w * sigma_w, &|_| true));
+            StridedReplicate::new(&factors).run(n, sigma_w, NormalStream::from_key(4), axis)
+        };
+        for with_slow in [false, true] {
+            let wide = run(with_slow);
+            let base = crate::signal::wide::baseline(|| run(with_slow));
+            let bits =
+                |v: &[Option<f64>]| v.iter().map(|x| x.map(f64::to_bits)).collect::<Vec<_>>();
+            assert_eq!(bits(&wide), bits(&base), "slow noise {with_slow}");
+            assert!(wide.iter().all(|v| v.is_some_and(|x| x > 0.0)));
         }
     }
 
@@ -2210,7 +2312,7 @@ mod tests {
                 NormalStream::from_key(1000 + r as u64).fill(&mut y);
                 let full = oavar_many(&cumulative_sum(&y), &[m])[0].unwrap().0;
                 let mut rep = StridedReplicate::new(&[m]);
-                rep.push_block(0, &plain_cumsum(&y));
+                rep.push_values(0, &plain_cumsum(&y));
                 let t = &rep.taus[0];
                 pairs.push((t.sum / (2.0 * (m * m) as f64 * t.terms as f64), full));
             }

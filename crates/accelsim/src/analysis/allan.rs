@@ -365,6 +365,15 @@ fn block_sum_lanes(s: &[f64], m: usize, start: usize, len: usize) -> f64 {
     let a = &s[start..start + len];
     let b = &s[start + m..start + m + len];
     let c = &s[start + 2 * m..start + 2 * m + len];
+    second_differences_squared(a, b, c)
+}
+
+/// Σ ((c_k − 2b_k) + a_k)² over k (the slices of one length), in eight lanes whose order of
+/// operations is fixed: [`block_sum`]'s terms, and [`StridedReplicate`]'s.
+#[inline(always)]
+fn second_differences_squared(a: &[f64], b: &[f64], c: &[f64]) -> f64 {
+    let len = a.len();
+    let (b, c) = (&b[..len], &c[..len]);
     let mut lo = [0.0f64; 4];
     let mut hi = [0.0f64; 4];
     let body = len - len % 8;
@@ -1365,25 +1374,8 @@ impl StridedReplicate {
             let now = &buf[from..];
             let mid = &buf[from - lag..buf.len() - lag];
             let old = &buf[from - 2 * lag..buf.len() - 2 * lag];
-            // Four running sums, so that the additions do not wait on each other.
-            let mut acc = [0.0f64; 4];
-            let body = now.len() / 4 * 4;
-            for ((z, y), x) in now[..body]
-                .chunks_exact(4)
-                .zip(mid[..body].chunks_exact(4))
-                .zip(old[..body].chunks_exact(4))
-            {
-                for l in 0..4 {
-                    let e = (z[l] - (y[l] + y[l])) + x[l];
-                    acc[l] += e * e;
-                }
-            }
-            let mut tail = 0.0;
-            for ((z, y), x) in now[body..].iter().zip(&mid[body..]).zip(&old[body..]) {
-                let e = (z - (y + y)) + x;
-                tail += e * e;
-            }
-            t.sum += ((acc[0] + acc[1]) + (acc[2] + acc[3])) + tail;
+            // Eight running sums, so that the additions do not wait on each other.
+            t.sum += second_differences_squared(old, mid, now);
             t.terms += fresh - skip;
         }
         for (l, buf) in self.levels.iter().enumerate() {

@@ -12,7 +12,7 @@ use std::hint::black_box;
 use std::time::Duration;
 
 use accelsim::analysis::allan::{
-    cumulative_sum, fit_noise_with, oavar_from_cumsum, octave_factors, overlapping_adev, FitOptions,
+    cumulative_sum, fit_noise_with, oavar_many, octave_factors, overlapping_adev, FitOptions,
 };
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use rand::SeedableRng;
@@ -45,13 +45,8 @@ fn bench(c: &mut Criterion) {
         b.iter(|| overlapping_adev(black_box(&y), RATE_HZ, &factors).unwrap())
     });
     let s = cumulative_sum(&y);
-    g.bench_function("octave_sweep_on_cumsum", |b| {
-        b.iter(|| {
-            factors
-                .iter()
-                .map(|&m| oavar_from_cumsum(black_box(&s), m).unwrap().0)
-                .sum::<f64>()
-        })
+    g.bench_function("octave_sums_on_cumsum", |b| {
+        b.iter(|| oavar_many(black_box(&s), &factors))
     });
     g.bench_function("cumulative_sum", |b| {
         b.iter(|| cumulative_sum(black_box(&y)))

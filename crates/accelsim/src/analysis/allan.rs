@@ -403,9 +403,60 @@ fn second_differences_squared(a: &[f64], b: &[f64], c: &[f64]) -> f64 {
     ((l[0] + l[2]) + (l[1] + l[3])) + tail
 }
 
+/// Factors that are multiples of this many samples are summed by residue windows
+/// ([`far_sums`]).
+const RESIDUE_COLUMN: usize = 1 << 17;
+/// Residues per window of [`far_sums`].
+const RESIDUE_WINDOW: usize = 512;
+
+/// Σ_k (S\[k+2m\] − 2S\[k+m\] + S\[k\])² for each factor m of `far` (sorted, each a
+/// multiple of C = [`RESIDUE_COLUMN`]), k = 0 … len − 2m − 1.
+///
+/// Written k = h·C + o, the three values of a term share the residue o (m is a multiple of
+/// C), and differ in h by m/C. So the sums are taken one window of residues [o₀, o₀ + W)
+/// at a time, over every h and every far factor: the window's pieces of S, H = len/C of
+/// W values each (H·W·8 bytes, 3 MB for 10⁸ samples), are read from memory once and
+/// stay in cache for all the factors. Summed τ by τ over k instead, each such factor
+/// streamed its two far copies of S from memory (they are too far apart to stay in
+/// cache): two passes over S per factor. Windows are independent (split over threads)
+/// and added in order, so results do not depend on the thread count.
+fn far_sums(s: &[f64], far: &[(usize, usize)]) -> Vec<f64> {
+    let len = s.len();
+    let windows = RESIDUE_COLUMN / RESIDUE_WINDOW;
+    let mut partial = vec![vec![0.0; far.len()]; windows];
+    let Some(&(_, m_min)) = far.first() else {
+        return Vec::new();
+    };
+    let work = far.iter().map(|&(_, m)| len - 2 * m).sum();
+    par_for_each(&mut partial, work, |w, row| {
+        let o0 = w * RESIDUE_WINDOW;
+        let mut k0 = o0;
+        while k0 < len - 2 * m_min {
+            for (fi, &(_, m)) in far.iter().enumerate() {
+                let n = len - 2 * m;
+                if k0 >= n {
+                    break; // larger m have fewer terms still
+                }
+                let l = RESIDUE_WINDOW.min(n - k0);
+                row[fi] += second_differences_squared(
+                    &s[k0..k0 + l],
+                    &s[k0 + m..k0 + m + l],
+                    &s[k0 + 2 * m..k0 + 2 * m + l],
+                );
+            }
+            k0 += RESIDUE_COLUMN;
+        }
+    });
+    (0..far.len())
+        .map(|fi| partial.iter().map(|row| row[fi]).sum())
+        .collect()
+}
+
 /// Overlapping Allan variances at several averaging factors from one cumulative sum `s`
 /// (length M + 1, from [`cumulative_sum`]): (σ̂², n = M − 2m + 1) per factor, `None`
-/// where m = 0 or m > M/2. One pass over `s` in cache-sized tiles serves every m.
+/// where m = 0 or m > M/2. One pass over `s` in cache-sized tiles serves every m below
+/// [`RESIDUE_COLUMN`]; the multiples of it, whose copies of S lie too far apart for
+/// the cache, are summed by residue windows ([`far_sums`]).
 pub fn oavar_many(s: &[f64], factors: &[usize]) -> Vec<Option<(f64, usize)>> {
     let len = s.len();
     let mut valid: Vec<(usize, usize)> = factors
@@ -416,36 +467,59 @@ pub fn oavar_many(s: &[f64], factors: &[usize]) -> Vec<Option<(f64, usize)>> {
         .collect();
     valid.sort_by_key(|&(_, m)| m);
     let mut result = vec![None; factors.len()];
-    if valid.is_empty() {
-        return result;
+    let (far, near): (Vec<(usize, usize)>, Vec<(usize, usize)>) = valid
+        .into_iter()
+        .partition(|&(_, m)| m % RESIDUE_COLUMN == 0);
+    for (list, sums) in [(&far, far_sums(s, &far)), (&near, tile_sums(s, &near))] {
+        for (&(i, m), sum) in list.iter().zip(sums) {
+            let n = len - 2 * m;
+            let mf = m as f64;
+            result[i] = Some((sum / (2.0 * mf * mf * n as f64), n));
+        }
     }
-    let max_terms = len - 2 * valid[0].1;
+    result
+}
+
+/// One block of [`tile_sums`]: terms `b0 .. b1`, tile by tile, into `row`.
+#[inline(always)]
+fn tile_block(s: &[f64], valid: &[(usize, usize)], b0: usize, b1: usize, row: &mut [f64]) {
+    let len = s.len();
+    let mut t0 = b0;
+    while t0 < b1 {
+        let t1 = (t0 + TILE).min(b1);
+        for (vi, &(_, m)) in valid.iter().enumerate() {
+            let n = len - 2 * m;
+            if t0 >= n {
+                break; // larger m have fewer terms still
+            }
+            row[vi] += block_sum(s, m, t0, t1.min(n) - t0);
+        }
+        t0 = t1;
+    }
+}
+
+/// Σ_k (S\[k+2m\] − 2S\[k+m\] + S\[k\])² for each factor m of `valid` (sorted), k = 0 …
+/// len − 2m − 1: in blocks of [`BLOCK`] terms (split over threads, added in order), each
+/// tile of [`TILE`] terms summed at every m before the next, so that the tile of S and
+/// its shifted copies (shared between octaves: S\[k+2m\] for m is S\[k+m′\] for m′ = 2m)
+/// stay in cache.
+fn tile_sums(s: &[f64], valid: &[(usize, usize)]) -> Vec<f64> {
+    let len = s.len();
+    let Some(&(_, m_min)) = valid.first() else {
+        return Vec::new();
+    };
+    let max_terms = len - 2 * m_min;
     let blocks = max_terms.div_ceil(BLOCK);
     let mut partial: Vec<Vec<f64>> = vec![vec![0.0; valid.len()]; blocks];
     let work = max_terms.saturating_mul(valid.len());
     par_for_each(&mut partial, work, |bi, row| {
         let b0 = bi * BLOCK;
         let b1 = (b0 + BLOCK).min(max_terms);
-        let mut t0 = b0;
-        while t0 < b1 {
-            let t1 = (t0 + TILE).min(b1);
-            for (vi, &(_, m)) in valid.iter().enumerate() {
-                let n = len - 2 * m;
-                if t0 >= n {
-                    break; // larger m have fewer terms still
-                }
-                row[vi] += block_sum(s, m, t0, t1.min(n) - t0);
-            }
-            t0 = t1;
-        }
+        tile_block(s, valid, b0, b1, row)
     });
-    for (vi, &(i, m)) in valid.iter().enumerate() {
-        let sum: f64 = partial.iter().map(|row| row[vi]).sum();
-        let n = len - 2 * m;
-        let mf = m as f64;
-        result[i] = Some((sum / (2.0 * mf * mf * n as f64), n));
-    }
-    result
+    (0..valid.len())
+        .map(|vi| partial.iter().map(|row| row[vi]).sum())
+        .collect()
 }
 
 /// Overlapping Allan variance at one averaging factor `m` (see [`oavar_many`]).
@@ -2255,6 +2329,38 @@ mod tests {
             }
             assert!((last - t).abs() <= 1e-9 * t.abs().max(1.0));
         }
+    }
+
+    /// The residue windows' sums against the sums written out, beside factors of the tile
+    /// path, on a record that holds two multiples of the column and a partial window.
+    #[test]
+    fn the_far_factors_summed_by_residue_windows_are_the_sums_written_out() {
+        use crate::signal::normals::NormalStream;
+        let n = 2 * RESIDUE_COLUMN + RESIDUE_COLUMN / 3 + 17;
+        let mut y = vec![0.0; n];
+        NormalStream::from_key(11).fill(&mut y);
+        for (i, v) in y.iter_mut().enumerate() {
+            *v = 1.0 + *v + 1e-6 * i as f64;
+        }
+        let s = cumulative_sum(&y);
+        let factors = [RESIDUE_COLUMN, 3, RESIDUE_COLUMN + 5, 1];
+        let got = oavar_many(&s, &factors);
+        for (&m, g) in factors.iter().zip(&got) {
+            let terms = s.len() - 2 * m;
+            let mut direct = 0.0;
+            for k in 0..terms {
+                direct += (s[k + 2 * m] - 2.0 * s[k + m] + s[k]).powi(2);
+            }
+            let want = direct / (2.0 * (m * m) as f64 * terms as f64);
+            let (v, t) = g.expect("a valid factor");
+            assert_eq!(t, terms, "m {m}");
+            assert!((v / want - 1.0).abs() < 1e-12, "m {m}: {v} vs {want}");
+        }
+        // A multiple of the column beyond half the record: no term.
+        assert_eq!(
+            oavar_many(&s, &[2 * RESIDUE_COLUMN + RESIDUE_COLUMN / 2])[0],
+            None
+        );
     }
 
     #[test]

@@ -467,7 +467,7 @@ pub fn oavar_many(s: &[f64], factors: &[usize]) -> Vec<Option<(f64, usize)>> {
         .collect();
     valid.sort_by_key(|&(_, m)| m);
     let mut result = vec![None; factors.len()];
-    let (far, near): (Vec<(usize, usize)>, Vec<(usize, usize)>) = valid
+    let (far, near): (Vec<_>, Vec<_>) = valid
         .into_iter()
         .partition(|&(_, m)| m % RESIDUE_COLUMN == 0);
     for (list, sums) in [(&far, far_sums(s, &far)), (&near, tile_sums(s, &near))] {

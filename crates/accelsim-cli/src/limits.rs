@@ -8,10 +8,11 @@ use anyhow::{bail, Result};
 /// and 46 M/s for `simulate` to NPY), so estimates err long.
 pub const SAMPLES_PER_SECOND_PER_THREAD: f64 = 10e6;
 /// Samples per second one thread of the Allan fit's bootstrap simulates and analyses, a
-/// low round figure: its streamed replicates of white noise run at about 300 M/s per
-/// thread, those with a fitted floor or walk (the simulator's slow noise) at about 40 M/s
-/// (docs/BENCHMARKS.md, 2026-12-24, third part).
-pub const BOOTSTRAP_SAMPLES_PER_SECOND_PER_THREAD: f64 = 40e6;
+/// low round figure: on a busy hour of the 2-core development machine, its replicates of
+/// white noise ran at about 380 M/s per thread and those with a fitted floor at about
+/// 135 M/s (10⁹ samples of a 10⁸-sample column: 1.3 s and 3.7 s on two threads;
+/// docs/BENCHMARKS.md, 2026-12-24, fifth part).
+pub const BOOTSTRAP_SAMPLES_PER_SECOND_PER_THREAD: f64 = 100e6;
 /// Longest estimated run started without `--force`, seconds (one hour).
 pub const MAX_SECONDS: f64 = 3600.0;
 /// Most memory a run may hold without `--force`, bytes (4 GB).

@@ -1415,6 +1415,7 @@ impl NpyColumns {
                 Some(v) => {
                     // Zeroed pages as the system hands them out, touched only when filled.
                     *v = vec![0.0; rows];
+                    huge_pages(v);
                     let (a, b) = v.split_at_mut(half);
                     firsts.push(Some(a));
                     seconds.push(Some(b));
@@ -2337,6 +2338,33 @@ fn read_at(file: &std::fs::File, buf: &mut [u8], offset: u64) -> std::io::Result
         }
         Ok(())
     }
+}
+
+/// Asks the system to back `v`'s whole 2 MiB pages with huge pages, before they are first
+/// touched: a column of 10⁸ samples (800 MB) then takes 400 page faults instead of 200 000
+/// (Linux's transparent huge pages, where they are enabled for such requests; elsewhere,
+/// or when refused, nothing changes). Advice only: the values are the same either way.
+fn huge_pages(v: &mut [f64]) {
+    #[cfg(target_os = "linux")]
+    {
+        const HUGE: usize = 2 << 20;
+        let start = v.as_mut_ptr() as usize;
+        let end = start + std::mem::size_of_val(v);
+        let (a, b) = (start.next_multiple_of(HUGE), end / HUGE * HUGE);
+        if b > a {
+            // SAFETY: [a, b) lies within `v`'s allocation, which this function borrows
+            // mutably; MADV_HUGEPAGE changes how its pages are backed, not their contents.
+            let _ = unsafe {
+                rustix::mm::madvise(
+                    a as *mut std::ffi::c_void,
+                    b - a,
+                    rustix::mm::Advice::LinuxHugepage,
+                )
+            };
+        }
+    }
+    #[cfg(not(target_os = "linux"))]
+    let _ = v;
 }
 
 #[cfg(test)]

@@ -368,6 +368,50 @@ fn block_sum_lanes(s: &[f64], m: usize, start: usize, len: usize) -> f64 {
     second_differences_squared(a, b, c)
 }
 
+/// [`second_differences_squared`] in AVX2 registers, lanes 0–3 and 4–7 each in one: the
+/// same operations on the same operands, the same bits.
+///
+/// # Safety
+/// The CPU must have AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn second_differences_squared_avx2(a: &[f64], b: &[f64], c: &[f64]) -> f64 {
+    use std::arch::x86_64::*;
+    let len = a.len();
+    let (b, c) = (&b[..len], &c[..len]);
+    let body = len - len % 8;
+    let mut lo = _mm256_setzero_pd();
+    let mut hi = _mm256_setzero_pd();
+    let term = |at: usize| {
+        // SAFETY: at + 4 ≤ body ≤ len, the length of each slice (read unaligned).
+        let (x, y, z) = unsafe {
+            (
+                _mm256_loadu_pd(a.as_ptr().add(at)),
+                _mm256_loadu_pd(b.as_ptr().add(at)),
+                _mm256_loadu_pd(c.as_ptr().add(at)),
+            )
+        };
+        let d = _mm256_add_pd(_mm256_sub_pd(z, _mm256_add_pd(y, y)), x);
+        _mm256_mul_pd(d, d)
+    };
+    let mut i = 0;
+    while i < body {
+        lo = _mm256_add_pd(lo, term(i));
+        hi = _mm256_add_pd(hi, term(i + 4));
+        i += 8;
+    }
+    let mut l = [0.0f64; 4];
+    // SAFETY: `l` holds four f64 (written unaligned).
+    unsafe { _mm256_storeu_pd(l.as_mut_ptr(), _mm256_add_pd(lo, hi)) };
+    let mut tail = 0.0;
+    for k in body..len {
+        let d = (c[k] - (b[k] + b[k])) + a[k];
+        tail += d * d;
+    }
+    ((l[0] + l[2]) + (l[1] + l[3])) + tail
+}
+
 /// Σ ((c_k − 2b_k) + a_k)² over k (the slices of one length), in eight lanes whose order of
 /// operations is fixed: [`block_sum`]'s terms, and [`StridedReplicate`]'s.
 #[inline(always)]
@@ -1323,7 +1367,7 @@ impl StridedReplicate {
             // SAFETY: the CPU has AVX2 (`wide::avx2`).
             return unsafe { self.run_avx2(n, sigma_w, white, slow) };
         }
-        self.run_body(n, sigma_w, white, slow)
+        self.run_body::<false>(n, sigma_w, white, slow)
     }
 
     /// [`StridedReplicate::run`] compiled for AVX2 (`signal::wide`: the same operations,
@@ -1340,11 +1384,13 @@ impl StridedReplicate {
             crate::signal::noise::AveragedBank,
         )>,
     ) -> Vec<Option<f64>> {
-        self.run_body(n, sigma_w, white, slow)
+        self.run_body::<true>(n, sigma_w, white, slow)
     }
 
+    /// The replicate, its sums taken by [`second_differences_squared_avx2`] where `WIDE`
+    /// (called only from AVX2 code), else by [`second_differences_squared`].
     #[inline(always)]
-    fn run_body(
+    fn run_body<const WIDE: bool>(
         mut self,
         n: usize,
         sigma_w: f64,
@@ -1378,7 +1424,7 @@ impl StridedReplicate {
             let level0 = self.level_room(0, len);
             level0[0] = 0.0;
             total = running_sum(total, scale, &y[..new], &mut level0[first..]);
-            self.push_block(k0);
+            self.push_block::<WIDE>(k0);
             k0 += len;
         }
         self.taus
@@ -1402,19 +1448,19 @@ impl StridedReplicate {
         &mut buf[PYRAMID_HISTORY..]
     }
 
-    /// Level 0's new values S_{k0}, S_{k0+1}, … made (in its [`Self::level_room`]), `k0` a
-    /// multiple of their number (a power of two) unless they are the record's last block:
-    /// each level above takes those on its grid, then each factor a term for each of its
-    /// level's new values that has both lags behind it.
     /// Tests: S_{k0}, S_{k0+1}, … = `s` given ([`Self::push_block`] on them).
     #[cfg(test)]
     fn push_values(&mut self, k0: usize, s: &[f64]) {
         self.level_room(0, s.len()).copy_from_slice(s);
-        self.push_block(k0);
+        self.push_block::<false>(k0);
     }
 
+    /// Level 0's new values S_{k0}, S_{k0+1}, … made (in its [`Self::level_room`]), `k0` a
+    /// multiple of their number (a power of two) unless they are the record's last block:
+    /// each level above takes those on its grid, then each factor a term for each of its
+    /// level's new values that has both lags behind it.
     #[inline(always)]
-    fn push_block(&mut self, k0: usize) {
+    fn push_block<const WIDE: bool>(&mut self, k0: usize) {
         // Level ℓ ≥ 1 takes every other value of level ℓ − 1's new ones: those at the
         // multiples of 2^ℓ. Each is copied into room made first: pushing value by value,
         // `extend` kept the length in memory and cost more than the sums.
@@ -1449,7 +1495,17 @@ impl StridedReplicate {
             let mid = &buf[from - lag..buf.len() - lag];
             let old = &buf[from - 2 * lag..buf.len() - 2 * lag];
             // Eight running sums, so that the additions do not wait on each other.
-            t.sum += second_differences_squared(old, mid, now);
+            t.sum += if WIDE {
+                #[cfg(target_arch = "x86_64")]
+                // SAFETY: `WIDE` only in code run where the CPU has AVX2.
+                unsafe {
+                    second_differences_squared_avx2(old, mid, now)
+                }
+                #[cfg(not(target_arch = "x86_64"))]
+                second_differences_squared(old, mid, now)
+            } else {
+                second_differences_squared(old, mid, now)
+            };
             t.terms += fresh - skip;
         }
         for (l, buf) in self.levels.iter().enumerate() {

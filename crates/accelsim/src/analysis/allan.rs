@@ -499,8 +499,9 @@ fn far_sums(s: &[f64], far: &[(usize, usize)]) -> Vec<f64> {
 /// Overlapping Allan variances at several averaging factors from one cumulative sum `s`
 /// (length M + 1, from [`cumulative_sum`]): (σ̂², n = M − 2m + 1) per factor, `None`
 /// where m = 0 or m > M/2. One pass over `s` in cache-sized tiles serves every m below
-/// [`RESIDUE_COLUMN`]; the multiples of it, whose copies of S lie too far apart for
-/// the cache, are summed by residue windows ([`far_sums`]).
+/// C = 2¹⁷ samples; the multiples of C, whose copies of S lie too far apart for the
+/// cache, are summed by residue windows: k = h·C + o, a term's three values share the
+/// residue o, so one window of residues serves every such factor from cache.
 pub fn oavar_many(s: &[f64], factors: &[usize]) -> Vec<Option<(f64, usize)>> {
     let len = s.len();
     let mut valid: Vec<(usize, usize)> = factors
@@ -1310,6 +1311,15 @@ fn running_sum(base: f64, a: f64, y: &[f64], out: &mut [f64]) -> f64 {
     t
 }
 
+/// A replicate's slow noise: the fitted floor and walk's axis and its bank of averaged
+/// terms ([`crate::signal::noise::SlowAxis::with_bank`]), if the fit has either.
+type ReplicateSlow = Option<(
+    crate::signal::noise::SlowAxis,
+    crate::signal::noise::AveragedBank,
+)>;
+
+use crate::signal::normals::NormalStream;
+
 /// Values of S each level of [`StridedReplicate`] keeps from one block to the next: twice
 /// the longest lag, 16.
 const PYRAMID_HISTORY: usize = 32;
@@ -1356,11 +1366,8 @@ impl StridedReplicate {
         self,
         n: usize,
         sigma_w: f64,
-        white: crate::signal::normals::NormalStream,
-        slow: Option<(
-            crate::signal::noise::SlowAxis,
-            crate::signal::noise::AveragedBank,
-        )>,
+        white: NormalStream,
+        slow: ReplicateSlow,
     ) -> Vec<Option<f64>> {
         #[cfg(target_arch = "x86_64")]
         if crate::signal::wide::avx2() {
@@ -1378,11 +1385,8 @@ impl StridedReplicate {
         self,
         n: usize,
         sigma_w: f64,
-        white: crate::signal::normals::NormalStream,
-        slow: Option<(
-            crate::signal::noise::SlowAxis,
-            crate::signal::noise::AveragedBank,
-        )>,
+        white: NormalStream,
+        slow: ReplicateSlow,
     ) -> Vec<Option<f64>> {
         self.run_body::<true>(n, sigma_w, white, slow)
     }
@@ -1394,11 +1398,8 @@ impl StridedReplicate {
         mut self,
         n: usize,
         sigma_w: f64,
-        mut white: crate::signal::normals::NormalStream,
-        mut slow: Option<(
-            crate::signal::noise::SlowAxis,
-            crate::signal::noise::AveragedBank,
-        )>,
+        mut white: NormalStream,
+        mut slow: ReplicateSlow,
     ) -> Vec<Option<f64>> {
         let mut y = vec![0.0; REPLICATE_CHUNK];
         let mut extra = vec![0.0; REPLICATE_CHUNK];

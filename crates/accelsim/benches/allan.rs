@@ -2,8 +2,8 @@
 //!
 //! Run: `cargo bench -p accelsim --bench allan` (a filter such as `-- bootstrap` runs one
 //! case). The whole `overlapping_adev` (mean removal, compensated cumulative sum, all 26
-//! octave τ); the octave sweep alone on a precomputed cumulative sum; the cumulative sum
-//! alone; and the noise fit over τ ≥ 64 samples with its default parametric bootstrap (40
+//! octave τ); the octave sums alone (`oavar_many`) on a precomputed cumulative sum; the
+//! cumulative sum alone; and the noise fit over τ ≥ 64 samples with its default parametric bootstrap (40
 //! replicates of 2.5·10⁷ samples: the fit's cost on a filtered 10⁸-sample column, such as
 //! `accelsim allan` fits on the ADXL335's z axis). The record (800 MB, plus 800 MB of
 //! cumulative sum) is white noise of 1 g offset, 150 µg/√Hz at 1 kHz.
@@ -51,8 +51,8 @@ fn bench(c: &mut Criterion) {
     g.bench_function("cumulative_sum", |b| {
         b.iter(|| cumulative_sum(black_box(&y)))
     });
-    // The fit from τ = 64 samples on: its bootstrap simulates 40 records of 10⁸/4 samples
-    // (the shortest τ fitted, 64, is 16 of the records' own).
+    // The fit from τ = 64 samples on: its bootstrap simulates 40 records of 10⁸/4 samples,
+    // each sample an average of 4 (the shortest τ fitted is then 16 of their samples).
     let est: Vec<_> = overlapping_adev(&y, RATE_HZ, &factors)
         .unwrap()
         .into_iter()

@@ -99,6 +99,8 @@
 
 use nalgebra::{DMatrix, DVector};
 
+use crate::signal::normals::NormalStream;
+
 pub use crate::model::params::FLICKER_FLOOR_PER_B;
 
 /// Default confidence of the intervals: ±1σ of a normal law, 68.27 %.
@@ -357,11 +359,6 @@ const TILE: usize = 2048;
 /// Σ (S\[k+2m\] − 2S\[k+m\] + S\[k\])² over k = start … start+len−1, in eight lanes (the lanes
 /// fix the order of every operation, so the result does not depend on the CPU).
 fn block_sum(s: &[f64], m: usize, start: usize, len: usize) -> f64 {
-    block_sum_lanes(s, m, start, len)
-}
-
-#[inline(always)]
-fn block_sum_lanes(s: &[f64], m: usize, start: usize, len: usize) -> f64 {
     let a = &s[start..start + len];
     let b = &s[start + m..start + m + len];
     let c = &s[start + 2 * m..start + 2 * m + len];
@@ -450,8 +447,9 @@ fn second_differences_squared(a: &[f64], b: &[f64], c: &[f64]) -> f64 {
 /// Factors that are multiples of this many samples are summed by residue windows
 /// ([`far_sums`]).
 const RESIDUE_COLUMN: usize = 1 << 17;
-/// Residues per window of [`far_sums`].
+/// Residues per window of [`far_sums`] (at most [`TILE`]).
 const RESIDUE_WINDOW: usize = 512;
+const _: () = assert!(RESIDUE_WINDOW <= TILE && RESIDUE_COLUMN % RESIDUE_WINDOW == 0);
 
 /// Σ_k (S\[k+2m\] − 2S\[k+m\] + S\[k\])² for each factor m of `far` (sorted, each a
 /// multiple of C = [`RESIDUE_COLUMN`]), k = 0 … len − 2m − 1.
@@ -473,21 +471,10 @@ fn far_sums(s: &[f64], far: &[(usize, usize)]) -> Vec<f64> {
     };
     let work = far.iter().map(|&(_, m)| len - 2 * m).sum();
     par_for_each(&mut partial, work, |w, row| {
-        let o0 = w * RESIDUE_WINDOW;
-        let mut k0 = o0;
+        // The window's piece at each h: one tile (W ≤ TILE) of every far factor's terms.
+        let mut k0 = w * RESIDUE_WINDOW;
         while k0 < len - 2 * m_min {
-            for (fi, &(_, m)) in far.iter().enumerate() {
-                let n = len - 2 * m;
-                if k0 >= n {
-                    break; // larger m have fewer terms still
-                }
-                let l = RESIDUE_WINDOW.min(n - k0);
-                row[fi] += second_differences_squared(
-                    &s[k0..k0 + l],
-                    &s[k0 + m..k0 + m + l],
-                    &s[k0 + 2 * m..k0 + 2 * m + l],
-                );
-            }
+            tile_block(s, far, k0, k0 + RESIDUE_WINDOW, row);
             k0 += RESIDUE_COLUMN;
         }
     });
@@ -525,7 +512,8 @@ pub fn oavar_many(s: &[f64], factors: &[usize]) -> Vec<Option<(f64, usize)>> {
     result
 }
 
-/// One block of [`tile_sums`]: terms `b0 .. b1`, tile by tile, into `row`.
+/// Terms `b0 .. b1` of every factor of `valid` (sorted) that has them, tile by tile, added
+/// into `row`: a block of [`tile_sums`], or a window's piece of [`far_sums`].
 #[inline(always)]
 fn tile_block(s: &[f64], valid: &[(usize, usize)], b0: usize, b1: usize, row: &mut [f64]) {
     let len = s.len();
@@ -1318,7 +1306,14 @@ type ReplicateSlow = Option<(
     crate::signal::noise::AveragedBank,
 )>;
 
-use crate::signal::normals::NormalStream;
+/// A pyramid level's room for `len` new values, after its history (the last
+/// [`PYRAMID_HISTORY`] values it holds, moved to its front).
+#[inline(always)]
+fn room(buf: &mut Vec<f64>, len: usize) -> &mut [f64] {
+    buf.drain(..buf.len() - PYRAMID_HISTORY);
+    buf.resize(PYRAMID_HISTORY + len, 0.0);
+    &mut buf[PYRAMID_HISTORY..]
+}
 
 /// Values of S each level of [`StridedReplicate`] keeps from one block to the next: twice
 /// the longest lag, 16.
@@ -1439,14 +1434,10 @@ impl StridedReplicate {
             .collect()
     }
 
-    /// Level `l`'s room for `len` new values, after its history (the last
-    /// [`PYRAMID_HISTORY`] values it holds, moved to its front).
+    /// Level `l`'s [`room`] for `len` new values.
     #[inline(always)]
     fn level_room(&mut self, l: usize, len: usize) -> &mut [f64] {
-        let buf = &mut self.levels[l];
-        buf.drain(..buf.len() - PYRAMID_HISTORY);
-        buf.resize(PYRAMID_HISTORY + len, 0.0);
-        &mut buf[PYRAMID_HISTORY..]
+        room(&mut self.levels[l], len)
     }
 
     /// Tests: S_{k0}, S_{k0+1}, … = `s` given ([`Self::push_block`] on them).
@@ -1467,20 +1458,16 @@ impl StridedReplicate {
         // `extend` kept the length in memory and cost more than the sums.
         for l in 1..self.levels.len() {
             let (lower, upper) = self.levels.split_at_mut(l);
-            let buf = &mut upper[0];
-            let keep = buf.len() - PYRAMID_HISTORY;
-            buf.drain(..keep);
-            let at = buf.len();
             let src = &lower[l - 1][PYRAMID_HISTORY..];
             // src[0] is S at the first multiple g·2^(ℓ−1) ≥ k0; the level's values are
             // those of even g.
             let src = &src[(k0.div_ceil(1 << (l - 1)) & 1).min(src.len())..];
-            buf.resize(at + src.len().div_ceil(2), 0.0);
+            let new = room(&mut upper[0], src.len().div_ceil(2));
             let pairs = src.chunks_exact(2);
             if let Some(&v) = pairs.remainder().first() {
-                buf[at + src.len() / 2] = v;
+                new[src.len() / 2] = v;
             }
-            for (o, p) in buf[at..].iter_mut().zip(pairs) {
+            for (o, p) in new.iter_mut().zip(pairs) {
                 *o = p[0];
             }
         }
@@ -1560,7 +1547,6 @@ fn bootstrap(
 ) -> Option<Boot> {
     use crate::model::params::SlowNoise;
     use crate::signal::noise::SlowAxis;
-    use crate::signal::normals::NormalStream;
     use crate::stream::Process;
     use rayon::prelude::*;
     let m_min = pts.iter().map(|p| p.0).min()?;

@@ -276,9 +276,15 @@ const CS_BLOCK: usize = 4096;
 /// a compensated serial sum, and the blocks run in parallel with results that do not
 /// depend on the thread count.
 pub fn cumulative_sum(y: &[f64]) -> Vec<f64> {
+    cumulative_sum_checked(y, false).expect("not checked, never refused")
+}
+
+/// [`cumulative_sum`], refusing samples not all finite where `check` (the first one named,
+/// as [`AllanError::NotFinite`]), the check made in the sum's own first pass.
+fn cumulative_sum_checked(y: &[f64], check: bool) -> Result<Vec<f64>, AllanError> {
     let n = y.len();
     let blocks: Vec<&[f64]> = y.chunks(CS_BLOCK).collect();
-    let (mean, bases) = cs_bases(&blocks, n);
+    let (mean, bases) = cs_bases(&blocks, n, check)?;
     let mut out = vec![0.0; n + 1];
     let mut pieces: Vec<&mut [f64]> = out[1..].chunks_mut(CS_BLOCK).collect();
     par_for_each(&mut pieces, n, |i, piece| {
@@ -289,13 +295,30 @@ pub fn cumulative_sum(y: &[f64]) -> Vec<f64> {
             *o = hi + (lo + p);
         }
     });
-    out
+    Ok(out)
 }
 
-/// The mean ȳ and each block's compensated base (hi, lo) of [`cumulative_sum`].
-fn cs_bases(blocks: &[&[f64]], n: usize) -> (f64, Vec<(f64, f64)>) {
+/// The mean ȳ and each block's compensated base (hi, lo) of [`cumulative_sum`]. Where
+/// `check`, samples not all finite are refused: a block whose sum is finite holds none
+/// that is not, so only a block whose sum is not is searched (a sum of finite values
+/// that overflows is not refused).
+fn cs_bases(
+    blocks: &[&[f64]],
+    n: usize,
+    check: bool,
+) -> Result<(f64, Vec<(f64, f64)>), AllanError> {
     let mut raw = vec![0.0; blocks.len()];
     par_for_each(&mut raw, n, |i, o| *o = lane_sum(blocks[i], 0.0));
+    if check {
+        for (b, _) in raw.iter().enumerate().filter(|(_, r)| !r.is_finite()) {
+            if let Some(k) = blocks[b].iter().position(|v| !v.is_finite()) {
+                return Err(AllanError::NotFinite {
+                    index: b * CS_BLOCK + k,
+                    value: blocks[b][k],
+                });
+            }
+        }
+    }
     let mean = {
         let (hi, lo) = kahan(raw.iter().copied());
         (hi + lo) / n.max(1) as f64
@@ -311,7 +334,7 @@ fn cs_bases(blocks: &[&[f64]], n: usize) -> (f64, Vec<(f64, f64)>) {
         c = (u - s) - t;
         s = u;
     }
-    (mean, bases)
+    Ok((mean, bases))
 }
 
 /// [`cumulative_sum`] computed over the samples' own buffer: on return `y` holds
@@ -319,10 +342,16 @@ fn cs_bases(blocks: &[&[f64]], n: usize) -> (f64, Vec<(f64, f64)>) {
 /// [`cumulative_sum`] (the same operations in the same order), without a second
 /// M-sample buffer.
 pub fn cumulative_sum_in_place(y: &mut Vec<f64>) {
+    cumulative_sum_in_place_checked(y, false).expect("not checked, never refused");
+}
+
+/// [`cumulative_sum_in_place`], refusing samples not all finite where `check` (as
+/// [`cumulative_sum_checked`]; `y` is left as it was then).
+fn cumulative_sum_in_place_checked(y: &mut Vec<f64>, check: bool) -> Result<(), AllanError> {
     let n = y.len();
     let (mean, bases) = {
         let blocks: Vec<&[f64]> = y.chunks(CS_BLOCK).collect();
-        cs_bases(&blocks, n)
+        cs_bases(&blocks, n, check)?
     };
     // Block i reads y[iB .. iB+B) and writes S at [iB+1 ..= iB+B]: each value is read
     // before its slot is written, and the one slot shared with the next block (its first
@@ -346,6 +375,7 @@ pub fn cumulative_sum_in_place(y: &mut Vec<f64>) {
             v = next;
         }
     });
+    Ok(())
 }
 
 /// Terms per summation block; blocks are summed in order, so results do not depend on
@@ -628,7 +658,7 @@ pub fn overlapping_adev(
 ) -> Result<Vec<(usize, f64, f64, usize)>, AllanError> {
     check_rate(rate_hz)?;
     check_samples(y)?;
-    let s = cumulative_sum(y);
+    let s = cumulative_sum_checked(y, true)?;
     adev_from_cumsum(&s, rate_hz, factors)
 }
 
@@ -645,13 +675,14 @@ pub fn overlapping_adev_owned(
     adev_owned_checked(y, rate_hz, factors)
 }
 
-/// [`overlapping_adev_owned`] of samples already checked (rate and values).
+/// [`overlapping_adev_owned`] of samples whose rate and number are checked (their
+/// values are checked by the cumulative sum).
 fn adev_owned_checked(
     mut y: Vec<f64>,
     rate_hz: f64,
     factors: &[usize],
 ) -> Result<Vec<(usize, f64, f64, usize)>, AllanError> {
-    cumulative_sum_in_place(&mut y);
+    cumulative_sum_in_place_checked(&mut y, true)?;
     adev_from_cumsum(&y, rate_hz, factors)
 }
 
@@ -687,23 +718,11 @@ fn adev_from_cumsum(
         .collect()
 }
 
+/// Refuses fewer than two samples. That every sample is finite is checked by the
+/// cumulative sum's first pass ([`cs_bases`]).
 fn check_samples(y: &[f64]) -> Result<(), AllanError> {
     if y.len() < 2 {
         return Err(AllanError::TooFew(y.len()));
-    }
-    // A chunk at a time, in a loop without an exit (which vectorises); only a chunk that
-    // fails is searched for its first bad value.
-    for (c, chunk) in y.chunks(1024).enumerate() {
-        if !chunk.iter().fold(true, |all, v| all & v.is_finite()) {
-            let k = chunk
-                .iter()
-                .position(|v| !v.is_finite())
-                .expect("a bad value");
-            return Err(AllanError::NotFinite {
-                index: c * 1024 + k,
-                value: chunk[k],
-            });
-        }
     }
     Ok(())
 }
@@ -1307,10 +1326,14 @@ type ReplicateSlow = Option<(
 )>;
 
 /// A pyramid level's room for `len` new values, after its history (the last
-/// [`PYRAMID_HISTORY`] values it holds, moved to its front).
+/// [`PYRAMID_HISTORY`] values it holds, moved to its front). The room holds stale values
+/// for the caller to overwrite: a level keeps its length from block to block, so it is
+/// zeroed only when it grows (filling it with zeros at every block cost more than the
+/// replicate's sums at the top levels).
 #[inline(always)]
 fn room(buf: &mut Vec<f64>, len: usize) -> &mut [f64] {
-    buf.drain(..buf.len() - PYRAMID_HISTORY);
+    let from = buf.len() - PYRAMID_HISTORY;
+    buf.copy_within(from.., 0);
     buf.resize(PYRAMID_HISTORY + len, 0.0);
     &mut buf[PYRAMID_HISTORY..]
 }
@@ -2194,19 +2217,30 @@ mod tests {
 
     #[test]
     fn the_first_value_not_finite_is_the_one_named() {
-        for at in [0usize, 1023, 1024, 2500] {
-            let mut y = vec![0.5; 3000];
+        // Across the cumulative sum's blocks of 4096, as its first pass checks them.
+        for at in [0usize, 1023, 4095, 4096, 9000] {
+            let mut y = vec![0.5; 10_000];
             y[at] = f64::NAN;
-            y[2999] = f64::INFINITY;
-            match check_samples(&y) {
-                Err(AllanError::NotFinite { index, value }) => {
-                    assert_eq!(index, at);
-                    assert!(value.is_nan());
+            y[9999] = f64::INFINITY;
+            for r in [
+                cumulative_sum_checked(&y, true).map(|_| ()),
+                cumulative_sum_in_place_checked(&mut y.clone(), true),
+                overlapping_adev(&y, 1.0, &[1]).map(|_| ()),
+                overlapping_adev_owned(y.clone(), 1.0, &[1]).map(|_| ()),
+            ] {
+                match r {
+                    Err(AllanError::NotFinite { index, value }) => {
+                        assert_eq!(index, at);
+                        assert!(value.is_nan());
+                    }
+                    other => panic!("{other:?}"),
                 }
-                other => panic!("{other:?}"),
             }
         }
-        assert!(check_samples(&[0.5; 3000]).is_ok());
+        assert!(cumulative_sum_checked(&[0.5; 10_000], true).is_ok());
+        // Finite values whose sum overflows are not refused (each one is finite).
+        assert!(cumulative_sum_checked(&[f64::MAX; 10], true).is_ok());
+        assert!(matches!(check_samples(&[0.5]), Err(AllanError::TooFew(1))));
     }
 
     #[test]

@@ -1863,12 +1863,29 @@ fn channels(
     Ok((channels, notes))
 }
 
-/// Multiplies every value by `scale` up to the first whose product is not finite or beyond
-/// ±[`MAX_ABS_ACCEL_MPS2`], which is left unscaled; returns its index.
+/// Multiplies every value by `scale` and returns the index of the first whose product is
+/// not finite or beyond ±[`MAX_ABS_ACCEL_MPS2`] (none: `None`). That value is left
+/// unscaled (for the caller's message), and so are those after it in its piece of
+/// [`SCALE_PIECE`]; the pieces are scaled side by side on the threads of `rayon`.
 fn scale_checked(values: &mut [f64], scale: f64) -> Option<usize> {
-    let ok = |y: f64| y.abs() <= MAX_ABS_ACCEL_MPS2; // false for NaN and ±∞ too
-                                                     // A chunk at a time: checked in a loop without an exit (which vectorises), then scaled;
-                                                     // only a chunk that fails is searched value by value.
+    use rayon::prelude::*;
+    values
+        .par_chunks_mut(SCALE_PIECE)
+        .enumerate()
+        .filter_map(|(p, piece)| scale_piece(piece, scale).map(|k| p * SCALE_PIECE + k))
+        .min()
+}
+
+/// Values scaled by one task of [`scale_checked`].
+const SCALE_PIECE: usize = 1 << 16;
+
+/// [`scale_checked`] of one piece, in order: every value scaled up to the first that fails
+/// (returned), which and those after it are left as they were.
+fn scale_piece(values: &mut [f64], scale: f64) -> Option<usize> {
+    // false for NaN and ±∞ too
+    let ok = |y: f64| y.abs() <= MAX_ABS_ACCEL_MPS2;
+    // A chunk at a time: checked in a loop without an exit (which vectorises), then scaled;
+    // only a chunk that fails is searched value by value.
     for (c, chunk) in values.chunks_mut(1024).enumerate() {
         if chunk.iter().fold(true, |all, &x| all & ok(x * scale)) {
             chunk.iter_mut().for_each(|x| *x *= scale);
@@ -2426,6 +2443,20 @@ mod tests {
             assert!(v[1500].is_nan() || v[1500] == bad);
         }
         let mut v = vec![1.0; 2049];
+        assert_eq!(scale_checked(&mut v, 3.0), None);
+        assert!(v.iter().all(|&x| x == 3.0));
+        // Pieces scaled side by side: the first failure of all is the one given, whichever
+        // piece finishes first, and every value before it is scaled.
+        let n = 3 * SCALE_PIECE + 5;
+        for (first, second) in [(SCALE_PIECE + 7, 2 * SCALE_PIECE + 1), (5, n - 1)] {
+            let mut v = vec![1.0; n];
+            v[first] = f64::NAN;
+            v[second] = f64::INFINITY;
+            assert_eq!(scale_checked(&mut v, 3.0), Some(first));
+            assert!(v[..first].iter().all(|&x| x == 3.0));
+            assert!(v[first].is_nan());
+        }
+        let mut v = vec![1.0; n];
         assert_eq!(scale_checked(&mut v, 3.0), None);
         assert!(v.iter().all(|&x| x == 3.0));
     }

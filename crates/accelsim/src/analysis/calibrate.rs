@@ -681,22 +681,42 @@ impl SumsStream {
         let mut m = self.m;
         let mut s1 = [self.p1[0][m - 1], self.p1[1][m - 1], self.p1[2][m - 1]];
         let mut s2 = [self.p2[0][m - 1], self.p2[1][m - 1], self.p2[2][m - 1]];
-        for a in rows {
-            if check {
-                if let Err(e) = finite_row(self.k, &a) {
-                    self.m = m;
-                    return Err(e);
+        let mut rows = rows;
+        loop {
+            // Up to the block's end, with the prefixes' slices and the counts held in
+            // locals: kept in `self`, every store made the loop load them again (and add
+            // one to the count in memory), a chain that cost more than the sums.
+            let m0 = m;
+            {
+                let [x1, y1, z1] = &mut self.p1;
+                let [x2, y2, z2] = &mut self.p2;
+                let out = [
+                    &mut x1[..room],
+                    &mut y1[..room],
+                    &mut z1[..room],
+                    &mut x2[..room],
+                    &mut y2[..room],
+                    &mut z2[..room],
+                ];
+                for a in rows.by_ref().take(room - m0) {
+                    if check {
+                        if let Err(e) = finite_row(self.k + (m - m0), &a) {
+                            self.k += m - m0;
+                            self.m = m;
+                            return Err(e);
+                        }
+                    }
+                    for i in 0..3 {
+                        let d = a[i] - c[i];
+                        s1[i] += d;
+                        s2[i] += d * d;
+                        out[i][m] = s1[i];
+                        out[3 + i][m] = s2[i];
+                    }
+                    m += 1;
                 }
             }
-            for i in 0..3 {
-                let d = a[i] - c[i];
-                s1[i] += d;
-                s2[i] += d * d;
-                self.p1[i][m] = s1[i];
-                self.p2[i][m] = s2[i];
-            }
-            m += 1;
-            self.k += 1;
+            self.k += m - m0;
             if m == room {
                 // Every position of the block has its two prefixes.
                 self.block(BLOCK, &wanted, &mut visit);
@@ -712,6 +732,8 @@ impl SumsStream {
                 }
                 m = l;
                 self.sums.first += BLOCK;
+            } else {
+                break; // the rows ran out before the block's end
             }
         }
         self.m = m;

@@ -1916,6 +1916,9 @@ pub struct StreamInfo {
 
 /// Rows per read of an [`NpyStream`] after its first pass.
 const STREAM_ROWS: usize = 1 << 14;
+/// Threads reading an [`NpyStream`]'s chunks after its first pass, each every such chunk
+/// in turn.
+const STREAM_READERS: usize = 2;
 
 /// An NPY recording read again from the file for each pass instead of kept: memory is a
 /// few chunks of 16 Ki rows, whatever the file's length (for an analysis that needs
@@ -2222,8 +2225,8 @@ impl NpyStream {
     }
 
     /// Rows `start..end` of columns `idx` scaled by `scales`, read at their offset in
-    /// chunks of [`STREAM_ROWS`] (a second thread reading the next chunk), to
-    /// `visit(first row, channels)`.
+    /// chunks of [`STREAM_ROWS`] (by [`STREAM_READERS`] threads, reading ahead), to
+    /// `visit(first row, channels)` in order.
     fn read_rows(
         &self,
         start: usize,
@@ -2242,33 +2245,45 @@ impl NpyStream {
         };
         std::thread::scope(|scope| {
             type Part = (usize, std::io::Result<Vec<Vec<f64>>>);
-            let (tx, rx) = std::sync::mpsc::sync_channel::<Part>(2);
-            let (back, spare) = std::sync::mpsc::channel::<Vec<Vec<f64>>>();
+            let chunks = (end - start).div_ceil(STREAM_ROWS);
             let data_start = self.data_start;
-            // A second thread reads each chunk and gathers its channels.
-            scope.spawn(move || {
-                let mut at = start;
-                let mut data = Vec::new();
-                while at < end {
-                    let n = STREAM_ROWS.min(end - at);
-                    data.resize(n * row_bytes, 0);
-                    let r =
-                        read_at(file, &mut data, data_start + (at * row_bytes) as u64).map(|_| {
-                            let mut bufs = spare
-                                .try_recv()
-                                .unwrap_or_else(|_| vec![Vec::new(); idx.len()]);
-                            gather(&data, cols, idx, scales, &mut bufs);
-                            bufs
-                        });
-                    let failed = r.is_err();
-                    if tx.send((at, r)).is_err() || failed {
-                        break;
+            // [`STREAM_READERS`] threads each read and gather every such chunk in turn (one
+            // thread did both for every chunk, the pass's slowest part); this one takes
+            // the chunks from them in order.
+            let mut parts = Vec::new();
+            for r in 0..STREAM_READERS.min(chunks) {
+                let (tx, rx) = std::sync::mpsc::sync_channel::<Part>(2);
+                let (back, spare) = std::sync::mpsc::channel::<Vec<Vec<f64>>>();
+                parts.push((rx, back));
+                scope.spawn(move || {
+                    let mut data = Vec::new();
+                    let mut c = r;
+                    while c < chunks {
+                        let at = start + c * STREAM_ROWS;
+                        let n = STREAM_ROWS.min(end - at);
+                        data.resize(n * row_bytes, 0);
+                        let r = read_at(file, &mut data, data_start + (at * row_bytes) as u64).map(
+                            |_| {
+                                let mut bufs = spare
+                                    .try_recv()
+                                    .unwrap_or_else(|_| vec![Vec::new(); idx.len()]);
+                                gather(&data, cols, idx, scales, &mut bufs);
+                                bufs
+                            },
+                        );
+                        let failed = r.is_err();
+                        if tx.send((at, r)).is_err() || failed {
+                            break;
+                        }
+                        c += STREAM_READERS;
                     }
-                    at += n;
-                }
-            });
+                });
+            }
             let mut next = start;
-            for (at, bufs) in rx {
+            for c in 0..chunks {
+                let (rx, back) = &parts[c % STREAM_READERS];
+                // A reader stops early only after sending its error.
+                let Ok((at, bufs)) = rx.recv() else { break };
                 let bufs = bufs.map_err(|e| {
                     if e.kind() == std::io::ErrorKind::UnexpectedEof {
                         self.changed(format!(

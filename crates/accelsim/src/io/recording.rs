@@ -406,6 +406,31 @@ pub fn read(path: &Path, opts: &ReadOptions) -> Result<Recording, RecordingError
         // the format expected nor what the file is.
         return Err(npy_error(&name, not_npy_why(&head[..got])));
     }
+    if !is_npy {
+        // The same for a file of another name: it is not a recording at all.
+        let head = &head[..got];
+        let control = head
+            .iter()
+            .any(|&b| b.is_ascii_control() && !b.is_ascii_whitespace());
+        let why = match known_binary(head) {
+            Some(what) => Some(format!("its first bytes say {what}")),
+            None if control => Some(format!(
+                "it starts with the bytes {}, control characters among them (a binary file)",
+                head.iter()
+                    .map(|b| format!("{b:02x}"))
+                    .collect::<Vec<_>>()
+                    .join(" ")
+            )),
+            None => None,
+        };
+        if let Some(why) = why {
+            return Err(RecordingError::Csv {
+                path: name,
+                line: 1,
+                message: format!("not CSV text: {why}; {READABLE}"),
+            });
+        }
+    }
     let table = if is_npy {
         read_npy(path, &name, opts)?
     } else {
@@ -861,6 +886,10 @@ fn parse_csv<R: Read>(
     })
 }
 
+/// What a recording may be, for the errors of a file that is neither.
+const READABLE: &str =
+    "a recording is CSV text in UTF-8, or an NPY file, whatever its name ends in";
+
 fn csv_err(path: &str, e: csv::Error) -> RecordingError {
     let line = e.position().map_or(0, |p| p.line());
     match e.into_kind() {
@@ -872,7 +901,9 @@ fn csv_err(path: &str, e: csv::Error) -> RecordingError {
             path: path.to_string(),
             line,
             message: match kind {
-                csv::ErrorKind::Utf8 { err, .. } => format!("not UTF-8 text: {err}"),
+                csv::ErrorKind::Utf8 { err, .. } => {
+                    format!("not UTF-8 text: {err}; {READABLE}")
+                }
                 other => format!("{other:?}"),
             },
         },
@@ -1104,21 +1135,9 @@ fn read_full<R: Read>(r: &mut R, buf: &mut [u8]) -> std::io::Result<usize> {
 /// Why a file named `.npy` whose first bytes are `head` is not one: it lacks NPY's magic
 /// string, and, where its first bytes are another common format's signature, which.
 fn not_npy_why(head: &[u8]) -> String {
-    let known: [(&[u8], &str); 4] = [
-        (b"\x89PNG", "a PNG image"),
-        (
-            b"PK\x03\x04",
-            "a ZIP archive (an .npz of several arrays, or a zipped file)",
-        ),
-        (b"\x1f\x8b", "gzip-compressed"),
-        (b"%PDF", "a PDF document"),
-    ];
-    let what = known
-        .iter()
-        .find(|(sig, _)| head.starts_with(sig))
-        .map_or(String::new(), |(_, what)| {
-            format!(" (its first bytes say {what})")
-        });
+    let what = known_binary(head).map_or(String::new(), |what| {
+        format!(" (its first bytes say {what})")
+    });
     let shown: Vec<String> = head.iter().map(|b| format!("{b:02x}")).collect();
     let text = head
         .iter()
@@ -1141,6 +1160,24 @@ fn not_npy_why(head: &[u8]) -> String {
             shown.join(" ")
         )
     }
+}
+
+/// What a file is whose first bytes `head` are a known binary format's signature (PNG,
+/// ZIP, gzip, PDF), if they are.
+fn known_binary(head: &[u8]) -> Option<&'static str> {
+    let known: [(&[u8], &str); 4] = [
+        (b"\x89PNG", "a PNG image"),
+        (
+            b"PK\x03\x04",
+            "a ZIP archive (an .npz of several arrays, or a zipped file)",
+        ),
+        (b"\x1f\x8b", "gzip-compressed"),
+        (b"%PDF", "a PDF document"),
+    ];
+    known
+        .iter()
+        .find(|(sig, _)| head.starts_with(sig))
+        .map(|&(_, what)| what)
 }
 
 fn npy_error(name: &str, why: String) -> RecordingError {

@@ -169,7 +169,8 @@ pub fn load_scenario(path: &Path, g: f64) -> Result<accelsim::world::motion::Mot
 #[derive(clap::Args)]
 pub struct RecordingInput {
     /// Sample rate (e.g. 100Hz; a bare number is Hz). Default: the file's `Fs,…`
-    /// metadata line, else its t_s column.
+    /// metadata line, else its t_s column. Given, it overrules the t_s column (of a CSV,
+    /// or column 0 of our NPY), and a note says so where their rates disagree.
     #[arg(long, conflicts_with = "time_column", allow_hyphen_values = true)]
     rate: Option<String>,
     /// Take the rate from this time column (seconds; names ending _ms or _us are ms, µs).
@@ -233,16 +234,16 @@ pub fn read_recording(
 ) -> Result<accelsim::io::recording::Recording> {
     let rec = accelsim::io::recording::read(file, options)
         .map_err(|e| recording_error(e, column_hint))?;
-    if rec
-        .rate_source
-        .starts_with(accelsim::io::recording::RATE_OVERRULES_TIME)
-    {
-        eprintln!(
-            "note: {}: --rate {} Hz ({})",
-            rec.path, rec.rate_hz, rec.rate_source
-        );
-    }
+    note_overruled_rate(&rec.path, rec.rate_hz, &rec.rate_source);
     Ok(rec)
+}
+
+/// A note on standard error where a given rate overrules the recording's time column
+/// (`rate_source` as the reader gives it).
+pub fn note_overruled_rate(path: &str, rate_hz: f64, rate_source: &str) {
+    if rate_source.starts_with(accelsim::io::recording::RATE_OVERRULES_TIME) {
+        eprintln!("note: {path}: --rate {rate_hz} Hz ({rate_source})");
+    }
 }
 
 /// A reader's error, with the flag that fixes it; `column_hint` says how to choose columns

@@ -261,6 +261,7 @@ fn run_reread(
         }
     };
     let path = src.0.path().to_string();
+    crate::args::note_overruled_rate(&path, info.rate_hz, &info.rate_source);
     let settings = Settings {
         source: Source {
             path: path.clone(),

@@ -954,7 +954,35 @@ fn read_npy_pass(
         }
         _ => npy_data(&mut f, pending, cols, name, &mut cols_read, |_| {})?,
     }
-    cols_read.finish()
+    let mut t = cols_read.finish()?;
+    if overruled_time(opts, &t.columns, t.values[0].is_some()) {
+        t.t_s_ends = data_start.and_then(|start| npy_time_ends(f.file(), start, rows, cols));
+    }
+    Ok(t)
+}
+
+/// Whether a given rate overrules accelsim's layout's time column (column 0 of its four,
+/// not read as data, `data_has_0` false): then its first and last values are read, so
+/// that the rate they imply is said beside the given one where the two disagree
+/// ([`given_rate_source`]), as for a CSV's `t_s`.
+fn overruled_time(opts: &ReadOptions, columns: &[String], data_has_0: bool) -> bool {
+    matches!(opts.rate, RateSpec::Hz(_)) && is_ours(columns) && !data_has_0
+}
+
+/// The first and last values of column 0 of an NPY file's `rows` × `cols` data at
+/// `data_start`, if both can be read.
+fn npy_time_ends(
+    file: &std::fs::File,
+    data_start: u64,
+    rows: usize,
+    cols: usize,
+) -> Option<(f64, f64)> {
+    let at = |row: usize| {
+        let mut v = [0u8; 8];
+        read_at(file, &mut v, data_start + 8 * (row * cols) as u64).ok()?;
+        Some(f64::from_le_bytes(v))
+    };
+    at(0).zip(at(rows.checked_sub(1)?))
 }
 
 /// The rows of an NPY recording and the names of the columns [`read`] would select from it
@@ -1691,6 +1719,20 @@ fn short_number(x: f64) -> String {
     }
 }
 
+/// Where a given rate `hz` came from: "given", or, where the rate a `t_s` column's first
+/// and last values `ends` imply over `rows` rows, (n − 1)/(t_last − t_first), disagrees
+/// with it (to 1 part in 10⁶), [`RATE_OVERRULES_TIME`] that rate (said, not an error).
+fn given_rate_source(hz: f64, ends: Option<(f64, f64)>, rows: usize, path: &str) -> String {
+    let implied = ends
+        .and_then(|(a, b)| rate_from_span(rows, a, b, time_scale("t_s"), "t_s", path).ok())
+        .map(|(time_hz, _)| time_hz)
+        .filter(|time_hz| (time_hz - hz).abs() > 1e-6 * hz);
+    match implied {
+        Some(time_hz) => format!("{RATE_OVERRULES_TIME} {time_hz} Hz"),
+        None => "given".to_string(),
+    }
+}
+
 /// The sample rate and where it came from: given, metadata (checked against a `t_s`
 /// column) or the time column.
 fn rate_of_any(t: &Table, opts: &ReadOptions, path: &str) -> Result<(f64, String), RecordingError> {
@@ -1703,19 +1745,7 @@ fn rate_of_any(t: &Table, opts: &ReadOptions, path: &str) -> Result<(f64, String
                     from: "given".into(),
                 });
             }
-            // The rate `t_s` implies, (n − 1)/(t_last − t_first), where it disagrees (to
-            // 1 part in 10⁶): said in the source, not an error.
-            let implied = t
-                .t_s_ends
-                .and_then(|(a, b)| {
-                    rate_from_span(t.lines.len(), a, b, time_scale("t_s"), "t_s", path).ok()
-                })
-                .map(|(time_hz, _)| time_hz)
-                .filter(|time_hz| (time_hz - *hz).abs() > 1e-6 * *hz);
-            match implied {
-                Some(time_hz) => (*hz, format!("{RATE_OVERRULES_TIME} {time_hz} Hz")),
-                None => (*hz, "given".to_string()),
-            }
+            (*hz, given_rate_source(*hz, t.t_s_ends, t.lines.len(), path))
         }
         RateSpec::TimeColumn(c) => rate_from_time(
             t,
@@ -2033,7 +2063,12 @@ impl NpyStream {
         // first and last values (as the reader computes it), the units' notes. The time
         // column is the one named, or, by default, column 0 of accelsim's own layout.
         let rate = match (&opts.rate, time) {
-            (RateSpec::Hz(hz), _) if hz.is_finite() && *hz > 0.0 => Some((*hz, "given".into())),
+            (RateSpec::Hz(hz), _) if hz.is_finite() && *hz > 0.0 => {
+                let ends = overruled_time(opts, &columns, s.idx.contains(&0))
+                    .then(|| npy_time_ends(s.file.file(), s.data_start, rows, cols))
+                    .flatten();
+                Some((*hz, given_rate_source(*hz, ends, rows, &s.name)))
+            }
             (RateSpec::TimeColumn(_) | RateSpec::Auto, Some(t)) => s.rate_from_ends(t, &columns[t]),
             _ => None,
         };
@@ -2206,6 +2241,9 @@ impl NpyStream {
                 t.values[tc] = Some(col);
                 t.time_summary = None;
             }
+        }
+        if overruled_time(&self.opts, &columns, self.idx.contains(&0)) {
+            t.t_s_ends = npy_time_ends(self.file.file(), self.data_start, rows, cols);
         }
         let (rate_hz, rate_source) = rate_of(&t, &self.opts, &self.name)?;
         t.values = vec![None; cols];
@@ -2703,6 +2741,49 @@ mod tests {
             (50.0, "column 0")
         );
         assert_eq!(info.channels, ["ax", "ay", "az"]);
+    }
+
+    #[test]
+    fn a_given_rate_that_our_npy_layouts_time_column_contradicts_is_said() {
+        // accelsim's layout, t_s at 50 Hz in column 0, read from a file (whole and streamed)
+        // with a rate given: used either way, and said to overrule the times where they
+        // disagree; column 0 analysed as data has no times to say.
+        let rows = 64usize;
+        let mut b = Vec::new();
+        crate::io::output::write_npy_header(&mut b, rows as u64, 4).unwrap();
+        for r in 0..rows {
+            for v in [r as f64 / 50.0, 0.0, 0.0, 1.0] {
+                b.extend_from_slice(&v.to_le_bytes());
+            }
+        }
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("x.npy");
+        std::fs::write(&path, &b).unwrap();
+        let given = |hz: f64, columns: &[&str]| ReadOptions {
+            rate: RateSpec::Hz(hz),
+            unit: ColumnUnit::G,
+            columns: columns.iter().map(|c| c.to_string()).collect(),
+        };
+        let said = "given, overruling the column t_s, whose times say 50 Hz";
+        for (hz, columns, source) in [
+            (100.0, &[][..], said),
+            (100.0, &["az"][..], said),
+            (50.0, &[][..], "given"),
+            (100.0, &["0"][..], "given"),
+        ] {
+            let opts = given(hz, columns);
+            let r = read(&path, &opts).unwrap();
+            assert_eq!(
+                (r.rate_hz, r.rate_source.as_str()),
+                (hz, source),
+                "{columns:?}"
+            );
+            let mut s = NpyStream::open(&path, &opts).unwrap();
+            let before = s.info().expect("known before the first pass").clone();
+            assert_eq!(before.rate_source, source, "{columns:?}");
+            s.read(0, rows, &mut |_| {}).unwrap();
+            assert_eq!(s.info().unwrap(), &before, "{columns:?}");
+        }
     }
 
     #[test]

@@ -457,7 +457,13 @@ struct Table {
     /// are kept where they parse (the rate they imply is said beside the given one when the
     /// two disagree; never an error: a given rate is how a user overrules the column).
     t_s_ends: Option<(f64, f64)>,
+    /// Per column: scaled to m/s² as it was read (NPY), with the first value out of range
+    /// (its row and the value as read) if any; `None`: to be scaled by [`channels`].
+    scaled: Vec<Option<(f64, Option<OutOfRange>)>>,
 }
+
+/// A value out of range: its row and the value as read.
+type OutOfRange = (usize, f64);
 
 /// A time column seen once, in order, without keeping it: first and last value, and
 /// whether every step is increasing, finite (after the unit scale) and within 1.5 × the
@@ -883,6 +889,7 @@ fn parse_csv<R: Read>(
         row_word: "line",
         time_summary: None,
         t_s_ends,
+        scaled: Vec::new(),
     })
 }
 
@@ -1309,6 +1316,13 @@ struct NpyColumns {
     time: Option<(usize, TimeSummary)>,
     /// Work space: the time column of the rows being pushed.
     scratch: Vec<f64>,
+    /// Per column, the scale to m/s² it is gathered with: the unit's, for a channel kept
+    /// whose unit is known before the data; 1 for the others.
+    scales: Vec<f64>,
+    /// Per column scaled, its first value out of range: row and value as read.
+    bad: Vec<Option<(usize, f64)>>,
+    /// Whether column c is scaled (`scales[c]` its unit's).
+    scaled: Vec<bool>,
 }
 
 /// A value not finite: its row within the rows parsed, its column and the value.
@@ -1333,14 +1347,36 @@ enum HalfError {
     Bad(usize, BadValue),
 }
 
+/// Whether `y` m/s² is within ±[`MAX_ABS_ACCEL_MPS2`] (false for NaN and ±∞ too).
+#[inline(always)]
+fn in_range(y: f64) -> bool {
+    y.abs() <= MAX_ABS_ACCEL_MPS2
+}
+
+/// How [`parse_rows`] scales the columns it gathers, and where it notes the first value
+/// out of range of each scaled one.
+struct Gathered<'a> {
+    /// Per column, its scale (1 for a column not scaled).
+    scales: &'a [f64],
+    /// Per column, whether it is scaled (and its range checked).
+    scaled: &'a [bool],
+    /// Per column, the first value out of range so far: its row and the value as read.
+    bad: &'a mut [Option<(usize, f64)>],
+    /// The row in the file of the first row parsed.
+    row0: usize,
+}
+
 /// Checks whole rows `data` (`cols` values each, little-endian f64) and gathers them:
-/// column c into `outs[c]` where given (as long as the rows), the time column of `time`
-/// into its summary. Every value, gathered or not, must be finite: the first that is not
-/// is returned, in row order then column order.
+/// column c into `outs[c]` where given (as long as the rows), times its scale in `g`, the
+/// time column of `time` into its summary. Every value, gathered or not, must be finite:
+/// the first that is not is returned, in row order then column order. Of a scaled column,
+/// the first value whose product is beyond ±[`MAX_ABS_ACCEL_MPS2`] is noted in `g.bad`
+/// unless one is already.
 fn parse_rows(
     data: &[u8],
     cols: usize,
     outs: &mut [Option<&mut [f64]>],
+    g: Gathered<'_>,
     time: Option<&mut (usize, TimeSummary)>,
     scratch: &mut Vec<f64>,
 ) -> Result<(), BadValue> {
@@ -1366,8 +1402,15 @@ fn parse_rows(
     }
     for (c, col) in outs.iter_mut().enumerate() {
         if let Some(col) = col.as_mut() {
+            let scale = g.scales[c];
             for (o, row) in col.iter_mut().zip(data.chunks_exact(row_bytes)) {
-                *o = value(row, c);
+                *o = value(row, c) * scale;
+            }
+            // One test of the piece, then the first value out of range (as `channels`).
+            let out = |y: &f64| !in_range(*y);
+            if g.scaled[c] && g.bad[c].is_none() && col.iter().fold(false, |b, y| b | out(y)) {
+                let j = col.iter().position(out).expect("one is out of range");
+                g.bad[c] = Some((g.row0 + j, value(&data[j * row_bytes..], c)));
             }
         }
     }
@@ -1391,6 +1434,18 @@ impl NpyColumns {
     ) -> Result<NpyColumns, RecordingError> {
         let columns: Vec<String> = (0..cols).map(|c| c.to_string()).collect();
         let (mut idx, time) = wanted(&columns, opts, name)?;
+        // The channels' units, known from the options before the data (an NPY's columns
+        // are named by number): scaled as they are gathered, in cache. A unit refused is
+        // left to `channels`, which says why after the data's own checks, as before.
+        let mut scales = vec![1.0; cols];
+        let mut scaled = vec![false; cols];
+        if keep {
+            for &i in &idx {
+                if let Ok((scale, _)) = unit_of(&columns[i], opts.unit, name) {
+                    (scales[i], scaled[i]) = (scale, true);
+                }
+            }
+        }
         let summarised = time
             .filter(|t| stream_time && !idx.contains(t))
             .map(|t| (t, TimeSummary::new(time_scale(&columns[t]))));
@@ -1421,6 +1476,9 @@ impl NpyColumns {
             values,
             time: summarised,
             scratch: Vec::new(),
+            scales,
+            bad: vec![None; cols],
+            scaled,
         })
     }
 
@@ -1456,6 +1514,12 @@ impl NpyColumns {
             data,
             self.cols,
             &mut outs,
+            Gathered {
+                scales: &self.scales,
+                scaled: &self.scaled,
+                bad: &mut self.bad,
+                row0: self.row,
+            },
             self.time.as_mut(),
             &mut self.scratch,
         )
@@ -1496,8 +1560,10 @@ impl NpyColumns {
             .as_ref()
             .map(|&(c, t)| (c, TimeSummary::new(t.scale)));
         let first_time = self.time.as_mut();
+        let (scales, scaled) = (&self.scales, &self.scaled);
         let part = |outs: &mut [Option<&mut [f64]>],
                     mut time: Option<&mut (usize, TimeSummary)>,
+                    bad: &mut [Option<(usize, f64)>],
                     from: usize,
                     to: usize|
          -> Result<(), HalfError> {
@@ -1517,20 +1583,30 @@ impl NpyColumns {
                         .iter_mut()
                         .map(|o| o.as_mut().map(|o| &mut o[r0..r0 + p.len() / row_bytes]))
                         .collect();
-                    parse_rows(p, cols, &mut sub, time.as_deref_mut(), &mut scratch)
+                    let g = Gathered {
+                        scales,
+                        scaled,
+                        bad: &mut *bad,
+                        row0: at + k * piece,
+                    };
+                    parse_rows(p, cols, &mut sub, g, time.as_deref_mut(), &mut scratch)
                         .map_err(|bad| HalfError::Bad(at + k * piece, bad))?;
                 }
                 at += n;
             }
             Ok(())
         };
+        // Each half's first value out of range per column; the first half's comes first.
+        let mut first_bad = vec![None; cols];
+        let mut second_bad = vec![None; cols];
         let (a, b, second_time) = std::thread::scope(|scope| {
+            let second_bad = &mut second_bad;
             let second = scope.spawn(move || {
                 let mut time = second_time;
-                let r = part(&mut seconds, time.as_mut(), half, rows);
+                let r = part(&mut seconds, time.as_mut(), second_bad, half, rows);
                 (r, time)
             });
-            let a = part(&mut firsts, first_time, 0, half);
+            let a = part(&mut firsts, first_time, &mut first_bad, 0, half);
             let (b, t) = second
                 .join()
                 .expect("the second half's reader does not panic");
@@ -1547,6 +1623,9 @@ impl NpyColumns {
         }
         if let (Some((_, t)), Some((_, u))) = (self.time.as_mut(), second_time) {
             t.append(&u);
+        }
+        for ((b, first), second) in self.bad.iter_mut().zip(first_bad).zip(second_bad) {
+            *b = first.or(second);
         }
         self.row = rows;
         Ok(())
@@ -1583,6 +1662,9 @@ impl NpyColumns {
             columns: (0..self.cols).map(|c| c.to_string()).collect(),
             metadata: Vec::new(),
             values: self.values,
+            scaled: (0..self.cols)
+                .map(|c| self.scaled[c].then(|| (self.scales[c], self.bad[c])))
+                .collect(),
             lines: Lines::Rows(self.rows),
             row_word: "row",
             time_summary: self.time,
@@ -1911,15 +1993,23 @@ fn channels(
         } else {
             t.values[i].take().expect("parsed")
         };
-        // Scaled in place and checked in the same pass; the first value out of range stops
-        // it (unscaled, for the message).
-        if let Some(k) = scale_checked(&mut samples, scale) {
+        // Scaled as read (NPY), with its first value out of range noted; else scaled in
+        // place and checked in the same pass, the first value out of range stopping it
+        // (unscaled, for the message).
+        let bad = match t.scaled.get(i).copied().flatten() {
+            Some((read_scale, bad)) => {
+                debug_assert_eq!(read_scale, scale, "the unit known before the data");
+                bad
+            }
+            None => scale_checked(&mut samples, scale).map(|k| (k, samples[k])),
+        };
+        if let Some((k, raw)) = bad {
             return Err(RecordingError::TooLarge {
                 path: path.to_string(),
                 at: format!("{} {}", t.row_word, t.lines.get(k)),
-                column: shorten(&t.columns[i]),
-                text: samples[k].to_string(),
-                value_mps2: samples[k] * scale,
+                column: shorten(&t.labels[i]),
+                text: short_number(raw),
+                value_mps2: raw * scale,
             });
         }
         channels.push(Channel {
@@ -2258,8 +2348,8 @@ impl NpyStream {
                 return Err(RecordingError::TooLarge {
                     path: self.name.clone(),
                     at: format!("row {k}"),
-                    column: shorten(&columns[i]),
-                    text: raw.to_string(),
+                    column: shorten(&t.labels[i]),
+                    text: short_number(raw),
                     value_mps2: raw * scale,
                 });
             }
@@ -2632,6 +2722,52 @@ mod tests {
             matches!(e, RecordingError::TimeOverflow { ref column, .. } if column == "t_s"),
             "{e}"
         );
+    }
+
+    #[test]
+    fn an_npy_value_out_of_range_is_named_by_its_first_row_whole_or_in_halves() {
+        // Scaled as it is gathered (in g), the first value beyond the range is named with its
+        // row and the value as stored, in memory and from a file of 2²⁰ rows (read in two
+        // halves side by side: a bad value in each, the first half's named; one in the
+        // second half only, that one).
+        let npy = |rows: usize, bad: &[usize]| {
+            let mut b = Vec::new();
+            crate::io::output::write_npy_header(&mut b, rows as u64, 4).unwrap();
+            for r in 0..rows {
+                let az = if bad.contains(&r) { 1e300 } else { 1.0 };
+                for v in [r as f64 / 100.0, 0.0, 0.0, az] {
+                    b.extend_from_slice(&v.to_le_bytes());
+                }
+            }
+            b
+        };
+        let opts = ReadOptions {
+            unit: ColumnUnit::G,
+            ..ReadOptions::default()
+        };
+        let named = |e: RecordingError| match e {
+            RecordingError::TooLarge {
+                at, column, text, ..
+            } => (at, column, text),
+            e => panic!("{e}"),
+        };
+        let e = read_bytes(&npy(100, &[7, 50]), "x.npy", &opts).unwrap_err();
+        assert_eq!(named(e), ("row 7".into(), "az".into(), "1e300".into()));
+        let big = 1usize << 20;
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("x.npy");
+        for (bad, row) in [(&[big / 2 + 3, 5][..], 5), (&[big - 1][..], big - 1)] {
+            std::fs::write(&path, npy(big, bad)).unwrap();
+            let e = read(&path, &opts).unwrap_err();
+            assert_eq!(named(e).0, format!("row {row}"));
+        }
+        // And the values read are the scaled ones, as before.
+        std::fs::write(&path, npy(big, &[])).unwrap();
+        let r = read(&path, &opts).unwrap();
+        assert!(r.channels[2]
+            .samples_mps2
+            .iter()
+            .all(|&v| v == STANDARD_GRAVITY_MPS2));
     }
 
     #[test]

@@ -92,8 +92,10 @@ pub struct Args {
 /// How to choose the columns, for the reader's errors.
 const COLUMN_HINT: &str = "choose the x,y,z columns with --column X,Y,Z";
 
-/// An NPY recording read again for each pass of the calibration.
-struct NpyFile(NpyStream);
+/// An NPY recording read again for each pass of the calibration; whether the note of a
+/// given rate that overrules its time column has been given (after the first pass, as
+/// when the recording is read whole).
+struct NpyFile(NpyStream, bool);
 
 impl Reread for NpyFile {
     type Error = RecordingError;
@@ -108,7 +110,13 @@ impl Reread for NpyFile {
     ) -> Result<(), RecordingError> {
         self.0.read(start, end, &mut |c| {
             visit(Columns::new(&c[0], &c[1], &c[2]).expect("channels of one length"))
-        })
+        })?;
+        if !self.1 {
+            self.1 = true;
+            let info = self.0.info().expect("checked by the first pass");
+            crate::args::note_overruled_rate(self.0.path(), info.rate_hz, &info.rate_source);
+        }
+        Ok(())
     }
 }
 
@@ -180,7 +188,7 @@ pub fn run(a: Args) -> Result<()> {
         // Read again for each pass, whatever its length: from the page cache that costs
         // less than keeping the columns (their page faults), from 10⁶ samples up (BENCHMARKS).
         if npy.channels() == 3 {
-            return run_reread(&a, NpyFile(npy), g, g_source, still, method);
+            return run_reread(&a, NpyFile(npy, false), g, g_source, still, method);
         }
     }
     let rec = crate::args::read_recording(&a.file, &options, COLUMN_HINT)?;
@@ -261,7 +269,6 @@ fn run_reread(
         }
     };
     let path = src.0.path().to_string();
-    crate::args::note_overruled_rate(&path, info.rate_hz, &info.rate_source);
     let settings = Settings {
         source: Source {
             path: path.clone(),

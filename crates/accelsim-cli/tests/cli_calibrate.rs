@@ -463,3 +463,43 @@ fn npy_read_again_for_each_pass_gives_the_same_bytes() {
     }
     assert_eq!(failed, [5, 6, 7, 8, 9, 10]);
 }
+
+#[test]
+fn a_given_rate_that_our_npy_times_contradict_is_noted_once_after_the_first_pass() {
+    // A still record (one pose: the calibration itself then fails for too few windows)
+    // read streamed and whole: the note of the overruled time column, once, either way.
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    common::ok_in(
+        d,
+        &[
+            "simulate",
+            "ADXL335",
+            "--duration",
+            "20s",
+            "--rate",
+            "100Hz",
+            "-o",
+            "s.npy",
+        ],
+    );
+    for stream in ["auto", "never"] {
+        let e = common::fails_in(
+            d,
+            &[
+                "calibrate",
+                "s.npy",
+                "--units",
+                "g",
+                "--rate",
+                "50Hz",
+                "--stream",
+                stream,
+            ],
+            &["s.npy"],
+        );
+        let note =
+            "note: s.npy: --rate 50 Hz (given, overruling the column t_s, whose times say 100 Hz)";
+        assert_eq!(e.matches(note).count(), 1, "--stream {stream}: {e}");
+    }
+}

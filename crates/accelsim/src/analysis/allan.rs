@@ -875,8 +875,12 @@ pub fn analyse_with(
 ) -> Result<Analysis, AllanError> {
     check_confidence(confidence)?;
     check_samples(y)?;
+    // The values' check (in the cumulative sum's first pass) before the factors' and the
+    // rate's, the order of the errors since the first release.
+    let s = cumulative_sum_checked(y, true)?;
     let factors = analysis_factors(factors, y.len())?;
-    let est = overlapping_adev(y, rate_hz, &factors)?;
+    check_rate(rate_hz)?;
+    let est = adev_from_cumsum(&s, rate_hz, &factors)?;
     finish_analysis(y.len(), rate_hz, &est, confidence, options)
 }
 
@@ -893,9 +897,12 @@ pub fn analyse_owned(
     check_confidence(confidence)?;
     check_samples(&y)?;
     let samples = y.len();
+    // As [`analyse_with`]: the values' check first.
+    let mut y = y;
+    cumulative_sum_in_place_checked(&mut y, true)?;
     let factors = analysis_factors(factors, samples)?;
     check_rate(rate_hz)?;
-    let est = adev_owned_checked(y, rate_hz, &factors)?;
+    let est = adev_from_cumsum(&y, rate_hz, &factors)?;
     finish_analysis(samples, rate_hz, &est, confidence, options)
 }
 
@@ -2241,6 +2248,22 @@ mod tests {
         // Finite values whose sum overflows are not refused (each one is finite).
         assert!(cumulative_sum_checked(&[f64::MAX; 10], true).is_ok());
         assert!(matches!(check_samples(&[0.5]), Err(AllanError::TooFew(1))));
+        // A value not finite is named before an empty factor list or a bad rate, as it was
+        // when the values had a pass of their own.
+        let mut y = vec![0.5; 100];
+        y[3] = f64::NAN;
+        let o = FitOptions::default();
+        for (rate, factors) in [(100.0, Some(&[][..])), (-1.0, None)] {
+            for r in [
+                analyse_with(&y, rate, factors, 0.68, &o),
+                analyse_owned(y.clone(), rate, factors, 0.68, &o),
+            ] {
+                assert!(
+                    matches!(r, Err(AllanError::NotFinite { index: 3, .. })),
+                    "{r:?}"
+                );
+            }
+        }
     }
 
     #[test]

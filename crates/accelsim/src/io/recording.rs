@@ -408,28 +408,7 @@ pub fn read(path: &Path, opts: &ReadOptions) -> Result<Recording, RecordingError
     }
     if !is_npy {
         // The same for a file of another name: it is not a recording at all.
-        let head = &head[..got];
-        let control = head
-            .iter()
-            .any(|&b| b.is_ascii_control() && !b.is_ascii_whitespace());
-        let why = match known_binary(head) {
-            Some(what) => Some(format!("its first bytes say {what}")),
-            None if control => Some(format!(
-                "it starts with the bytes {}, control characters among them (a binary file)",
-                head.iter()
-                    .map(|b| format!("{b:02x}"))
-                    .collect::<Vec<_>>()
-                    .join(" ")
-            )),
-            None => None,
-        };
-        if let Some(why) = why {
-            return Err(RecordingError::Csv {
-                path: name,
-                line: 1,
-                message: format!("not CSV text: {why}; {READABLE}"),
-            });
-        }
+        not_csv_text(&head[..got], &name)?;
     }
     let table = if is_npy {
         read_npy(path, &name, opts)?
@@ -738,6 +717,7 @@ pub fn read_bytes(
     let table = if bytes.starts_with(NPY_MAGIC) {
         parse_npy(bytes, name, opts)?
     } else {
+        not_csv_text(bytes, name)?;
         parse_csv(csv_builder().from_reader(bytes), name, opts)?
     };
     assemble(table, name, opts)
@@ -1195,6 +1175,31 @@ fn not_npy_why(head: &[u8]) -> String {
             shown.join(" ")
         )
     }
+}
+
+/// Refuses a file that is not NPY (`head`, its first bytes) as not CSV text either, where
+/// they are a known binary format's signature or hold control characters.
+fn not_csv_text(head: &[u8], name: &str) -> Result<(), RecordingError> {
+    let head = &head[..head.len().min(16)];
+    let control = head
+        .iter()
+        .any(|&b| b.is_ascii_control() && !b.is_ascii_whitespace());
+    let why = match known_binary(head) {
+        Some(what) => format!("its first bytes say {what}"),
+        None if control => format!(
+            "it starts with the bytes {}, control characters among them (a binary file)",
+            head.iter()
+                .map(|b| format!("{b:02x}"))
+                .collect::<Vec<_>>()
+                .join(" ")
+        ),
+        None => return Ok(()),
+    };
+    Err(RecordingError::Csv {
+        path: name.to_string(),
+        line: 1,
+        message: format!("not CSV text: {why}; {READABLE}"),
+    })
 }
 
 /// What a file is whose first bytes `head` are a known binary format's signature (PNG,
@@ -1683,7 +1688,15 @@ fn parse_npy(bytes: &[u8], name: &str, opts: &ReadOptions) -> Result<Table, Reco
         return Err(c.size_error(data.len()));
     }
     c.push(data)?;
-    c.finish()
+    let mut t = c.finish()?;
+    if overruled_time(opts, &t.columns, t.values[0].is_some()) {
+        let at = |row: usize| {
+            let v = &data[8 * row * cols..8 * row * cols + 8];
+            f64::from_le_bytes(v.try_into().expect("8 bytes"))
+        };
+        t.t_s_ends = rows.checked_sub(1).map(|last| (at(0), at(last)));
+    }
+    Ok(t)
 }
 
 fn unit_of(column: &str, unit: ColumnUnit, path: &str) -> Result<(f64, String), RecordingError> {
@@ -2880,6 +2893,33 @@ mod tests {
     }
 
     #[test]
+    fn a_file_that_is_not_text_is_refused_as_not_csv_whatever_its_name() {
+        let png = b"\x89PNG\r\n\x1a\n\0\0\0\rIHDR";
+        let bin: Vec<u8> = (1u8..40).collect();
+        let dir = tempfile::tempdir().unwrap();
+        for (bytes, says) in [
+            (&png[..], "its first bytes say a PNG image"),
+            (&bin[..], "it starts with the bytes 01 02 03"),
+        ] {
+            let path = dir.path().join("r.csv");
+            std::fs::write(&path, bytes).unwrap();
+            for e in [
+                read(&path, &ReadOptions::default()).unwrap_err(),
+                read_bytes(bytes, "r.csv", &ReadOptions::default()).unwrap_err(),
+            ] {
+                let text = e.to_string();
+                assert!(
+                    text.contains("line 1: not CSV text: ") && text.contains(says),
+                    "{text}"
+                );
+            }
+        }
+        // Text with tabs and line ends is CSV to try (and refused for what it lacks).
+        let e = read_bytes(b"t_s\taz_g\r\n", "r.csv", &ReadOptions::default()).unwrap_err();
+        assert!(!e.to_string().contains("not CSV text"), "{e}");
+    }
+
+    #[test]
     fn a_given_rate_that_our_npy_layouts_time_column_contradicts_is_said() {
         // accelsim's layout, t_s at 50 Hz in column 0, read from a file (whole and streamed)
         // with a rate given: used either way, and said to overrule the times where they
@@ -2914,6 +2954,8 @@ mod tests {
                 (hz, source),
                 "{columns:?}"
             );
+            let piped = read_bytes(&b, "x.npy", &opts).unwrap();
+            assert_eq!(piped.rate_source, source, "{columns:?}");
             let mut s = NpyStream::open(&path, &opts).unwrap();
             let before = s.info().expect("known before the first pass").clone();
             assert_eq!(before.rate_source, source, "{columns:?}");

@@ -2744,15 +2744,10 @@ mod tests {
         // halves side by side: a bad value in each, the first half's named; one in the
         // second half only, that one).
         let npy = |rows: usize, bad: &[usize]| {
-            let mut b = Vec::new();
-            crate::io::output::write_npy_header(&mut b, rows as u64, 4).unwrap();
-            for r in 0..rows {
+            npy_rows(rows, |r| {
                 let az = if bad.contains(&r) { 1e300 } else { 1.0 };
-                for v in [r as f64 / 100.0, 0.0, 0.0, az] {
-                    b.extend_from_slice(&v.to_le_bytes());
-                }
-            }
-            b
+                [r as f64 / 100.0, 0.0, 0.0, az]
+            })
         };
         let opts = ReadOptions {
             unit: ColumnUnit::G,
@@ -2835,17 +2830,23 @@ mod tests {
         assert!(e.len() < 1000, "{} bytes: {e}", e.len());
     }
 
+    /// An NPY array of `rows` rows of four values, row r being `row(r)`.
+    fn npy_rows(rows: usize, row: impl Fn(usize) -> [f64; 4]) -> Vec<u8> {
+        let mut b = Vec::new();
+        crate::io::output::write_npy_header(&mut b, rows as u64, 4).unwrap();
+        for r in 0..rows {
+            for v in row(r) {
+                b.extend_from_slice(&v.to_le_bytes());
+            }
+        }
+        b
+    }
+
     #[test]
     fn our_four_column_npy_reads_its_three_axes_by_default() {
         // simulate's layout: t_s, x, y, z, at 50 Hz; only the unit has to be given.
         let rows = 100usize;
-        let mut b = Vec::new();
-        crate::io::output::write_npy_header(&mut b, rows as u64, 4).unwrap();
-        for r in 0..rows {
-            for v in [r as f64 / 50.0, 1.0, 2.0, r as f64] {
-                b.extend_from_slice(&v.to_le_bytes());
-            }
-        }
+        let b = npy_rows(rows, |r| [r as f64 / 50.0, 1.0, 2.0, r as f64]);
         let opts = ReadOptions {
             unit: ColumnUnit::Mps2,
             ..ReadOptions::default()
@@ -2925,13 +2926,7 @@ mod tests {
         // with a rate given: used either way, and said to overrule the times where they
         // disagree; column 0 analysed as data has no times to say.
         let rows = 64usize;
-        let mut b = Vec::new();
-        crate::io::output::write_npy_header(&mut b, rows as u64, 4).unwrap();
-        for r in 0..rows {
-            for v in [r as f64 / 50.0, 0.0, 0.0, 1.0] {
-                b.extend_from_slice(&v.to_le_bytes());
-            }
-        }
+        let b = npy_rows(rows, |r| [r as f64 / 50.0, 0.0, 0.0, 1.0]);
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("x.npy");
         std::fs::write(&path, &b).unwrap();

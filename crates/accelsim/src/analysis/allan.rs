@@ -888,7 +888,7 @@ pub fn analyse_with(
 /// buffer ([`overlapping_adev_owned`]), so a record of M samples needs 8·M bytes, not
 /// twice that. Bit-identical to [`analyse_with`].
 pub fn analyse_owned(
-    y: Vec<f64>,
+    mut y: Vec<f64>,
     rate_hz: f64,
     factors: Option<&[usize]>,
     confidence: f64,
@@ -898,7 +898,6 @@ pub fn analyse_owned(
     check_samples(&y)?;
     let samples = y.len();
     // As [`analyse_with`]: the values' check first.
-    let mut y = y;
     cumulative_sum_in_place_checked(&mut y, true)?;
     let factors = analysis_factors(factors, samples)?;
     check_rate(rate_hz)?;
@@ -1335,8 +1334,9 @@ type ReplicateSlow = Option<(
 /// A pyramid level's room for `len` new values, after its history (the last
 /// [`PYRAMID_HISTORY`] values it holds, moved to its front). The room holds stale values
 /// for the caller to overwrite: a level keeps its length from block to block, so it is
-/// zeroed only when it grows (filling it with zeros at every block cost more than the
-/// replicate's sums at the top levels).
+/// zeroed only when it grows (filled with zeros at every block, it cost 0.12 s of CPU time
+/// in `memset` in the fit of a 10⁸-sample column: docs/BENCHMARKS.md, 2026-12-24, sixth
+/// part).
 #[inline(always)]
 fn room(buf: &mut Vec<f64>, len: usize) -> &mut [f64] {
     let from = buf.len() - PYRAMID_HISTORY;

@@ -943,7 +943,7 @@ fn read_npy_pass(
     }
     let mut t = cols_read.finish()?;
     if overruled_time(opts, &t.columns, t.values[0].is_some()) {
-        t.t_s_ends = data_start.and_then(|start| npy_time_ends(f.file(), start, rows, cols));
+        t.t_s_ends = data_start.and_then(|start| npy_column_ends(f.file(), start, (rows, cols), 0));
     }
     Ok(t)
 }
@@ -956,17 +956,17 @@ fn overruled_time(opts: &ReadOptions, columns: &[String], data_has_0: bool) -> b
     matches!(opts.rate, RateSpec::Hz(_)) && is_ours(columns) && !data_has_0
 }
 
-/// The first and last values of column 0 of an NPY file's `rows` × `cols` data at
+/// The first and last values of column `c` of an NPY file's `rows` × `cols` data at
 /// `data_start`, if both can be read.
-fn npy_time_ends(
+fn npy_column_ends(
     file: &std::fs::File,
     data_start: u64,
-    rows: usize,
-    cols: usize,
+    (rows, cols): (usize, usize),
+    c: usize,
 ) -> Option<(f64, f64)> {
     let at = |row: usize| {
         let mut v = [0u8; 8];
-        read_at(file, &mut v, data_start + 8 * (row * cols) as u64).ok()?;
+        read_at(file, &mut v, data_start + 8 * (row * cols + c) as u64).ok()?;
         Some(f64::from_le_bytes(v))
     };
     at(0).zip(at(rows.checked_sub(1)?))
@@ -1321,13 +1321,11 @@ struct NpyColumns {
     time: Option<(usize, TimeSummary)>,
     /// Work space: the time column of the rows being pushed.
     scratch: Vec<f64>,
-    /// Per column, the scale to m/s² it is gathered with: the unit's, for a channel kept
-    /// whose unit is known before the data; 1 for the others.
-    scales: Vec<f64>,
-    /// Per column scaled, its first value out of range: row and value as read.
-    bad: Vec<Option<(usize, f64)>>,
-    /// Whether column c is scaled (`scales[c]` its unit's).
-    scaled: Vec<bool>,
+    /// Per column, the scale to m/s² it is gathered with: its unit's, for a channel kept
+    /// whose unit is known before the data; `None` (gathered as stored) for the others.
+    scales: Vec<Option<f64>>,
+    /// Per column scaled, its first value out of range.
+    bad: Vec<Option<OutOfRange>>,
 }
 
 /// A value not finite: its row within the rows parsed, its column and the value.
@@ -1361,12 +1359,10 @@ fn in_range(y: f64) -> bool {
 /// How [`parse_rows`] scales the columns it gathers, and where it notes the first value
 /// out of range of each scaled one.
 struct Gathered<'a> {
-    /// Per column, its scale (1 for a column not scaled).
-    scales: &'a [f64],
-    /// Per column, whether it is scaled (and its range checked).
-    scaled: &'a [bool],
-    /// Per column, the first value out of range so far: its row and the value as read.
-    bad: &'a mut [Option<(usize, f64)>],
+    /// Per column, its scale (`None`: gathered as stored, its range not checked).
+    scales: &'a [Option<f64>],
+    /// Per column, the first value out of range so far.
+    bad: &'a mut [Option<OutOfRange>],
     /// The row in the file of the first row parsed.
     row0: usize,
 }
@@ -1407,13 +1403,14 @@ fn parse_rows(
     }
     for (c, col) in outs.iter_mut().enumerate() {
         if let Some(col) = col.as_mut() {
-            let scale = g.scales[c];
+            let scale = g.scales[c].unwrap_or(1.0);
             for (o, row) in col.iter_mut().zip(data.chunks_exact(row_bytes)) {
                 *o = value(row, c) * scale;
             }
             // One test of the piece, then the first value out of range (as `channels`).
             let out = |y: &f64| !in_range(*y);
-            if g.scaled[c] && g.bad[c].is_none() && col.iter().fold(false, |b, y| b | out(y)) {
+            let scaled = g.scales[c].is_some();
+            if scaled && g.bad[c].is_none() && col.iter().fold(false, |b, y| b | out(y)) {
                 let j = col.iter().position(out).expect("one is out of range");
                 g.bad[c] = Some((g.row0 + j, value(&data[j * row_bytes..], c)));
             }
@@ -1442,13 +1439,10 @@ impl NpyColumns {
         // The channels' units, known from the options before the data (an NPY's columns
         // are named by number): scaled as they are gathered, in cache. A unit refused is
         // left to `channels`, which says why after the data's own checks, as before.
-        let mut scales = vec![1.0; cols];
-        let mut scaled = vec![false; cols];
+        let mut scales = vec![None; cols];
         if keep {
             for &i in &idx {
-                if let Ok((scale, _)) = unit_of(&columns[i], opts.unit, name) {
-                    (scales[i], scaled[i]) = (scale, true);
-                }
+                scales[i] = unit_of(&columns[i], opts.unit, name).ok().map(|u| u.0);
             }
         }
         let summarised = time
@@ -1483,7 +1477,6 @@ impl NpyColumns {
             scratch: Vec::new(),
             scales,
             bad: vec![None; cols],
-            scaled,
         })
     }
 
@@ -1521,7 +1514,6 @@ impl NpyColumns {
             &mut outs,
             Gathered {
                 scales: &self.scales,
-                scaled: &self.scaled,
                 bad: &mut self.bad,
                 row0: self.row,
             },
@@ -1565,10 +1557,10 @@ impl NpyColumns {
             .as_ref()
             .map(|&(c, t)| (c, TimeSummary::new(t.scale)));
         let first_time = self.time.as_mut();
-        let (scales, scaled) = (&self.scales, &self.scaled);
+        let scales = &self.scales;
         let part = |outs: &mut [Option<&mut [f64]>],
                     mut time: Option<&mut (usize, TimeSummary)>,
-                    bad: &mut [Option<(usize, f64)>],
+                    bad: &mut [Option<OutOfRange>],
                     from: usize,
                     to: usize|
          -> Result<(), HalfError> {
@@ -1590,7 +1582,6 @@ impl NpyColumns {
                         .collect();
                     let g = Gathered {
                         scales,
-                        scaled,
                         bad: &mut *bad,
                         row0: at + k * piece,
                     };
@@ -1668,7 +1659,7 @@ impl NpyColumns {
             metadata: Vec::new(),
             values: self.values,
             scaled: (0..self.cols)
-                .map(|c| self.scaled[c].then(|| (self.scales[c], self.bad[c])))
+                .map(|c| self.scales[c].map(|scale| (scale, self.bad[c])))
                 .collect(),
             lines: Lines::Rows(self.rows),
             row_word: "row",
@@ -2052,8 +2043,7 @@ const SCALE_PIECE: usize = 1 << 16;
 /// [`scale_checked`] of one piece, in order: every value scaled up to the first that fails
 /// (returned), which and those after it are left as they were.
 fn scale_piece(values: &mut [f64], scale: f64) -> Option<usize> {
-    // false for NaN and ±∞ too
-    let ok = |y: f64| y.abs() <= MAX_ABS_ACCEL_MPS2;
+    let ok = in_range;
     // A chunk at a time: checked in a loop without an exit (which vectorises), then scaled;
     // only a chunk that fails is searched value by value.
     for (c, chunk) in values.chunks_mut(1024).enumerate() {
@@ -2168,7 +2158,7 @@ impl NpyStream {
         let rate = match (&opts.rate, time) {
             (RateSpec::Hz(hz), _) if hz.is_finite() && *hz > 0.0 => {
                 let ends = overruled_time(opts, &columns, s.idx.contains(&0))
-                    .then(|| npy_time_ends(s.file.file(), s.data_start, rows, cols))
+                    .then(|| npy_column_ends(s.file.file(), s.data_start, (rows, cols), 0))
                     .flatten();
                 Some((*hz, given_rate_source(*hz, ends, rows, &s.name)))
             }
@@ -2227,13 +2217,8 @@ impl NpyStream {
     /// The rate from the time column's first and last values, if both can be read and
     /// give one.
     fn rate_from_ends(&self, t: usize, name: &str) -> Option<(f64, String)> {
-        let mut v = [0u8; 8];
-        let mut at = |row: usize| {
-            let off = self.data_start + 8 * (row * self.cols + t) as u64;
-            read_at(self.file.file(), &mut v, off).ok()?;
-            Some(f64::from_le_bytes(v))
-        };
-        let (first, last) = (at(0)?, at(self.rows - 1)?);
+        let shape = (self.rows, self.cols);
+        let (first, last) = npy_column_ends(self.file.file(), self.data_start, shape, t)?;
         rate_from_span(self.rows, first, last, time_scale(name), name, &self.name).ok()
     }
 
@@ -2311,7 +2296,7 @@ impl NpyStream {
                     let mut bufs = spare.try_recv().unwrap_or_else(|_| vec![Vec::new(); k]);
                     gather(data, cols, idx, scales, &mut bufs);
                     for (pos, buf) in bufs.iter().enumerate() {
-                        let out = |y: &f64| !(y.is_finite() && y.abs() <= MAX_ABS_ACCEL_MPS2);
+                        let out = |y: &f64| !in_range(*y);
                         // One test of the whole chunk, then the first value out of range.
                         if bad[pos].is_none() && buf.iter().fold(false, |b, y| b | out(y)) {
                             let j = buf.iter().position(out).expect("one is out of range");
@@ -2346,7 +2331,7 @@ impl NpyStream {
             }
         }
         if overruled_time(&self.opts, &columns, self.idx.contains(&0)) {
-            t.t_s_ends = npy_time_ends(self.file.file(), self.data_start, rows, cols);
+            t.t_s_ends = npy_column_ends(self.file.file(), self.data_start, (rows, cols), 0);
         }
         let (rate_hz, rate_source) = rate_of(&t, &self.opts, &self.name)?;
         t.values = vec![None; cols];

@@ -7,7 +7,9 @@
 //! one-sided density at low frequency is ν_rec² = ν²·(h/2)·(1 + φ)/(1 − φ) (→ ν² for
 //! h → 0; the excess is aliasing, which the real part read without an anti-alias filter
 //! shows too). The fit must return ν_rec within 3 % (in at least 14 of 16 seeded records
-//! per rate: the claim that a record falls outside with a chance ≤ 5 %), with a stated 1σ
+//! per rate and length: the claim that a record falls outside with a chance ≤ 5 %; the
+//! 600 s records at 1 kHz are those where a dip of the long τ once passed for a low-pass
+//! reaching to them), with a stated 1σ
 //! of the right size (the 16 errors in stated standard errors, squared and summed, between
 //! the 0.1 % and 99.9 % points of χ² with 16 degrees of freedom), and no floor or walk
 //! (there is none) in any.
@@ -52,7 +54,7 @@ const OUTSIDE_ALLOWED: usize = 2;
 fn default_adxl335_output_gives_its_white_noise_and_no_phantom_terms() {
     let nu = 300e-6 * G0; // z, datasheet
     let t_f = 32e3 * 0.1e-6; // RC, s
-    for (rate, duration) in [(1000.0, 900.0), (100.0, 3600.0)] {
+    for (rate, duration) in [(1000.0, 600.0), (1000.0, 900.0), (100.0, 3600.0)] {
         let want = recorded_density(nu, t_f, rate);
         let mut outside = Vec::new();
         let mut z2 = 0.0;

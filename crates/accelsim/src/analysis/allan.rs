@@ -1106,21 +1106,28 @@ fn dominant_of(terms: [f64; 3]) -> NoiseType {
 
 /// First point of the fit range: the short-τ points shaped by a low-pass are dropped one
 /// by one, from the shortest, while the fit of the longer τ predicts the point's σ̂²
-/// more than [`LOW_PASS_Z`] of its standard errors above the estimate
-/// (σ(σ̂²) = σ²_model·√(2/d), d its EDF): a low-pass leaves the ADEV below the τ^−½ line
-/// by a variance fraction that halves each octave, so the dropped points are exactly those
-/// whose deficit the record resolves. At least four points stay.
+/// more than [`LOW_PASS_Z`] standard errors of their difference above the estimate: a
+/// low-pass leaves the ADEV below the τ^−½ line by a variance fraction that halves each
+/// octave, so the dropped points are those whose deficit the record resolves. The
+/// difference's variance is the point's, (σ²_model)²·2/d with d its EDF, plus the
+/// prediction's, rᵀ·C·r from the fit's covariance C ([`prediction_variance`]): a fit of a
+/// few long, noisy τ extrapolated to a short one is uncertain there, and a dip of those τ
+/// must not pass for a low-pass. At least four points stay.
 fn low_pass_start(pts: &[(usize, f64, f64)], samples: usize) -> usize {
     let n = pts.len();
     let mut i0 = 0;
     while n - i0 > 4 {
-        let g = raw_fit(&pts[i0 + 1..], samples);
-        let r = basis(pts[i0].1);
+        let rest = &pts[i0 + 1..];
+        let g = raw_fit(rest, samples);
+        let r = basis4(pts[i0].1);
         let terms = [g.c[0] * r[0], g.c[1] * r[1], g.c[2] * r[2]];
         let pred: f64 = terms.iter().sum();
         let d = edf(dominant_of(terms), samples, pts[i0].0);
-        if pred.is_nan() || pred <= 0.0 || pts[i0].2 >= pred * (1.0 - LOW_PASS_Z * (2.0 / d).sqrt())
-        {
+        if pred.is_nan() || pred <= 0.0 {
+            break;
+        }
+        let sd = (pred * pred * 2.0 / d + prediction_variance(rest, &g, &r, false)).sqrt();
+        if pts[i0].2 >= pred - LOW_PASS_Z * sd {
             break;
         }
         i0 += 1;
@@ -1128,10 +1135,40 @@ fn low_pass_start(pts: &[(usize, f64, f64)], samples: usize) -> usize {
     i0
 }
 
+/// The variance of a fit's prediction of σ² at a τ of basis row `r` ([`basis4`]): rᵀ·C·r,
+/// C the EDF-weighted covariance of the fitted coefficients (those above 0, and the
+/// low-pass term's with `deficit`) over the points `pts` it was fitted to. It treats the
+/// overlapping τ as independent, so it understates the spread somewhat; infinite where
+/// the covariance is singular (too few points for the coefficients), so that such a
+/// prediction decides nothing.
+fn prediction_variance(pts: &[(usize, f64, f64)], f: &RawFit, r: &[f64; 4], deficit: bool) -> f64 {
+    let mut cols: Vec<usize> = (0..3).filter(|&j| f.c[j] > 0.0).collect();
+    if deficit {
+        cols.push(3);
+    }
+    let rows: Vec<[f64; 4]> = pts.iter().map(|p| basis4(p.1)).collect();
+    match covariance(&rows, &f.weights, &cols) {
+        Some(c) => {
+            let v: f64 = (0..cols.len())
+                .flat_map(|a| (0..cols.len()).map(move |b| (a, b)))
+                .map(|(a, b)| r[cols[a]] * c[(a, b)] * r[cols[b]])
+                .sum();
+            if v.is_finite() {
+                v.max(0.0)
+            } else {
+                f64::INFINITY
+            }
+        }
+        None if cols.is_empty() => 0.0,
+        None => f64::INFINITY,
+    }
+}
+
 /// First point of the fit range once a low-pass is known to shape the record
 /// ([`low_pass_start`] excluded some τ): from the shortest, each point is dropped while the
 /// fit of the longer τ *with* the low-pass term c₃/τ² ([`NoiseFit::low_pass_term`]) misses
-/// its σ̂² by more than [`LOW_PASS_Z`] standard errors, either way, or predicts no positive
+/// its σ̂² by more than [`LOW_PASS_Z`] standard errors of their difference (the point's
+/// and the prediction's, as in [`low_pass_start`]), either way, or predicts no positive
 /// variance there. The kept points are those where the record cannot tell the low-pass's
 /// deficit from its leading 1/τ² form (at a few time constants the exact deficit is
 /// smaller). At least five points stay (four coefficients).
@@ -1139,13 +1176,17 @@ fn low_pass_start_modelled(pts: &[(usize, f64, f64)], samples: usize) -> usize {
     let n = pts.len();
     let mut i0 = 0;
     while n - i0 > 5 {
-        let g = raw_fit_with(&pts[i0 + 1..], samples, true);
+        let rest = &pts[i0 + 1..];
+        let g = raw_fit_with(rest, samples, true);
         let r = basis4(pts[i0].1);
         let terms = [g.c[0] * r[0], g.c[1] * r[1], g.c[2] * r[2]];
         let pred = model_of(&[g.c[0], g.c[1], g.c[2], g.deficit], &r);
         let d = edf(dominant_of(terms), samples, pts[i0].0);
-        if pred > 0.0 && (pts[i0].2 - pred).abs() <= LOW_PASS_Z * pred * (2.0 / d).sqrt() {
-            break;
+        if pred > 0.0 {
+            let sd = (pred * pred * 2.0 / d + prediction_variance(rest, &g, &r, true)).sqrt();
+            if (pts[i0].2 - pred).abs() <= LOW_PASS_Z * sd {
+                break;
+            }
         }
         i0 += 1;
     }
@@ -2170,6 +2211,92 @@ mod tests {
         assert_eq!(without.deficit, 0.0);
         // The modelled range keeps every point of an exact tail (each within 2 s.e.).
         assert_eq!(low_pass_start_modelled(&pts, samples), 0);
+    }
+
+    /// The Allan variance of averages of m samples of an AR(1) record, R(k) = σ²·φ^|k| (a
+    /// point-sampled first-order low-pass of white noise, as the filtered simulator
+    /// makes it): ½·E[(ȳ₂ − ȳ₁)²] = Var ȳ − Cov(ȳ₁, ȳ₂) over adjacent blocks, with
+    /// Var ȳ = σ²/m²·(m + 2·Σ_{k<m} (m − k)·φ^k) and Cov = σ²/m²·Σ_{k<2m} min(k, 2m − k)·φ^k.
+    fn ar1_avar(var: f64, phi: f64, m: usize) -> f64 {
+        let mf = m as f64;
+        let (mut within, mut across, mut p) = (mf, 0.0, 1.0);
+        for k in 1..2 * m {
+            p *= phi;
+            if k < m {
+                within += 2.0 * (mf - k as f64) * p;
+            }
+            across += k.min(2 * m - k) as f64 * p;
+        }
+        var / (mf * mf) * (within - across)
+    }
+
+    #[test]
+    fn a_dip_of_the_long_taus_does_not_pass_for_a_low_pass() {
+        // 600 s at 1 kHz of the default ADXL335 z output: white noise of 300 µg/√Hz through
+        // its 3.2 ms RC filter. On the exact Allan variances the range starts where the
+        // low-pass's tail form holds. Then the octaves τ = 2 … 131 s (EDF 440 … 4.9) are
+        // lowered by 1.5 of their standard errors each, σ²·√(2/d): a dip such records
+        // show (of 12 seeds, one had its τ ≥ 2 s between 1 and 1.8 standard errors low),
+        // which the longer τ's fit, extrapolated, must not read as a low-pass reaching to
+        // long τ. The cut must stay where it was and ν within 1 % (its stated 1σ is 0.6 %).
+        // Before the prediction's own variance entered the cut's test, the cut ran to the
+        // five longest τ and the fit lost ν (see the `low_pass_start` docs).
+        let g = 9.80665;
+        let (nu, t_f, fs, samples): (f64, f64, f64, usize) = (300e-6 * g, 3.2e-3, 1000.0, 600_000);
+        let phi = (-1.0 / (fs * t_f)).exp();
+        // The stationary variance of the filter's output, σ_z² = ν²/(4T_f) (chain module).
+        let var = nu * nu / (4.0 * t_f);
+        let recorded = {
+            let h = 1.0 / (fs * t_f);
+            nu * (h / 2.0 * (1.0 + phi) / (1.0 - phi)).sqrt()
+        };
+        let exact: Vec<(usize, f64, f64, usize)> = (0..19)
+            .map(|k| {
+                let m = 1usize << k;
+                let a = ar1_avar(var, phi, m);
+                (m, m as f64 / fs, a.sqrt(), samples - 2 * m + 1)
+            })
+            .collect();
+        let options = FitOptions {
+            replicates: 0,
+            ..FitOptions::default()
+        };
+        let base = fit_noise_samples(samples, fs, &exact, &options).unwrap();
+        assert!(
+            base.excluded_short > 0 && base.excluded_short < 8,
+            "{}",
+            base.excluded_short
+        );
+        assert!(
+            (base.white.value / recorded - 1.0).abs() < 0.01,
+            "{}",
+            base.white.value / recorded
+        );
+        let dipped: Vec<(usize, f64, f64, usize)> = exact
+            .iter()
+            .enumerate()
+            .map(|(k, &(m, tau, sd, n))| {
+                if !(11..18).contains(&k) {
+                    return (m, tau, sd, n);
+                }
+                let d = edf(NoiseType::WhiteFm, samples, m);
+                (m, tau, sd * (1.0 - 1.5 * (2.0 / d).sqrt()).sqrt(), n)
+            })
+            .collect();
+        let f = fit_noise_samples(samples, fs, &dipped, &options).unwrap();
+        eprintln!(
+            "exact: {} left out, ν/ν_rec {:.4}; dipped: {} left out, ν/ν_rec {:.4}",
+            base.excluded_short,
+            base.white.value / recorded,
+            f.excluded_short,
+            f.white.value / recorded
+        );
+        assert_eq!(f.excluded_short, base.excluded_short);
+        assert!(
+            (f.white.value / recorded - 1.0).abs() < 0.01,
+            "{}",
+            f.white.value / recorded
+        );
     }
 
     #[test]

@@ -64,7 +64,7 @@ fn range_note(f: &NoiseFit) -> String {
     };
     if f.excluded_short > 0 {
         format!(
-            "the {} shortest τ left out — a low-pass shapes them (each σ̂² over 2 standard errors off the fit of the longer τ){tail}",
+            "the {} shortest τ left out — a low-pass shapes them (each σ̂² over 2 standard errors of the difference off the fit of the longer τ){tail}",
             f.excluded_short
         )
     } else if f.low_pass_term != 0.0 {

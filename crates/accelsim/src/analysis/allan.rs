@@ -967,10 +967,11 @@ fn finish_analysis(
 /// slope does not.
 pub const SLOPE_MARGIN: f64 = 0.1;
 
-/// How far (in standard errors of the point) a short-τ σ̂² must lie below the fit of the
-/// longer τ to be dropped as low-pass-shaped ([`fit_noise_with`]): 2, one-sided — an
-/// unfiltered record loses its shortest τ by chance 2.3 % of the time (a little
-/// precision), while a filter's deficit left in the range would bias ν.
+/// How far (in standard errors of the difference: the point's and the longer τ's fit's
+/// prediction there, [`prediction_variance`]) a short-τ σ̂² must lie below that fit to be
+/// dropped as low-pass-shaped ([`fit_noise_with`]): 2, one-sided — an unfiltered record
+/// loses its shortest τ by chance at most 2.3 % of the time (a little precision), while a
+/// filter's deficit left in the range would bias ν.
 pub const LOW_PASS_Z: f64 = 2.0;
 
 /// Default number of parametric-bootstrap replicates behind the fit's standard errors.
@@ -1137,10 +1138,14 @@ fn low_pass_start(pts: &[(usize, f64, f64)], samples: usize) -> usize {
 
 /// The variance of a fit's prediction of σ² at a τ of basis row `r` ([`basis4`]): rᵀ·C·r,
 /// C the EDF-weighted covariance of the fitted coefficients (those above 0, and the
-/// low-pass term's with `deficit`) over the points `pts` it was fitted to. It treats the
-/// overlapping τ as independent, so it understates the spread somewhat; infinite where
+/// low-pass term's with `deficit`) over the points `pts` it was fitted to; infinite where
 /// the covariance is singular (too few points for the coefficients), so that such a
-/// prediction decides nothing.
+/// prediction decides nothing. Approximate both ways: it treats the overlapping τ as
+/// independent (understating the spread), and the test that adds it to the point's own
+/// variance leaves out their covariance with the point's neighbour, which the prediction
+/// leans on (overstating the difference's spread). It also takes the NNLS support as
+/// given, so a fit that set the floor and walk to 0 predicts with less spread than one
+/// that kept them.
 fn prediction_variance(pts: &[(usize, f64, f64)], f: &RawFit, r: &[f64; 4], deficit: bool) -> f64 {
     let mut cols: Vec<usize> = (0..3).filter(|&j| f.c[j] > 0.0).collect();
     if deficit {
@@ -2234,13 +2239,13 @@ mod tests {
     fn a_dip_of_the_long_taus_does_not_pass_for_a_low_pass() {
         // 600 s at 1 kHz of the default ADXL335 z output: white noise of 300 µg/√Hz through
         // its 3.2 ms RC filter. On the exact Allan variances the range starts where the
-        // low-pass's tail form holds. Then the octaves τ = 2 … 131 s (EDF 440 … 4.9) are
-        // lowered by 1.5 of their standard errors each, σ²·√(2/d): a dip such records
-        // show (of 12 seeds, one had its τ ≥ 2 s between 1 and 1.8 standard errors low),
+        // low-pass's tail form holds. Then the octaves τ ≥ 2 s (EDF 440 … 1.4) are lowered
+        // by about 1.5 of their standard errors each (σ² √(2/d)): a dip such records show
+        // (of 16 seeds, one had its τ ≥ 2 s between 1 and 1.8 standard errors low),
         // which the longer τ's fit, extrapolated, must not read as a low-pass reaching to
         // long τ. The cut must stay where it was and ν within 1 % (its stated 1σ is 0.6 %).
-        // Before the prediction's own variance entered the cut's test, the cut ran to the
-        // five longest τ and the fit lost ν (see the `low_pass_start` docs).
+        // Before the prediction's own variance entered the cut's test, the cut left out all
+        // but the five longest τ and ν came out 36 % low.
         let g = 9.80665;
         let (nu, t_f, fs, samples): (f64, f64, f64, usize) = (300e-6 * g, 3.2e-3, 1000.0, 600_000);
         let phi = (-1.0 / (fs * t_f)).exp();
@@ -2276,11 +2281,13 @@ mod tests {
             .iter()
             .enumerate()
             .map(|(k, &(m, tau, sd, n))| {
-                if !(11..18).contains(&k) {
+                if k < 11 {
                     return (m, tau, sd, n);
                 }
+                // σ̂² × e^{−1.5·√(2/d)}: 1.5 standard errors low where they are small, and
+                // never below 0 where they are not.
                 let d = edf(NoiseType::WhiteFm, samples, m);
-                (m, tau, sd * (1.0 - 1.5 * (2.0 / d).sqrt()).sqrt(), n)
+                (m, tau, sd * (-0.75 * (2.0 / d).sqrt()).exp(), n)
             })
             .collect();
         let f = fit_noise_samples(samples, fs, &dipped, &options).unwrap();

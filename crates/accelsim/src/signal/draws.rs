@@ -75,6 +75,32 @@ impl RandomSource {
         self.white
     }
 
+    /// Whether the source has a slow-noise stage whose every value is zero (no axis has a
+    /// slow term): [`RandomSource::draw`] would write zeros into `sx`.
+    pub(crate) fn slow_is_zero(&self) -> bool {
+        self.slow
+            .as_ref()
+            .is_some_and(|s| s.used == s.values[0].len() && s.axes.iter().all(|a| !a.is_active()))
+    }
+
+    /// [`RandomSource::draw`] of a source whose slow noise is all zeros
+    /// ([`RandomSource::slow_is_zero`]): the white noise, and each slow axis moved on by
+    /// `m` samples, without writing its zeros anywhere.
+    pub(crate) fn draw_white_only(
+        &mut self,
+        eps: [&mut [f64]; 3],
+        lp: &mut [Vec<f64>; 3],
+        m: usize,
+    ) {
+        debug_assert!(self.slow_is_zero());
+        self.draw_white(eps, lp, m);
+        if let Some(slow) = self.slow.as_mut() {
+            for a in slow.axes.iter_mut() {
+                a.skip(m);
+            }
+        }
+    }
+
     /// What drawing costs per sample on each axis's white-noise stream and on the slow
     /// noise, in instructions (callgrind on x86-64 with AVX2: ≈ 14 per normal drawn and
     /// stored by the four-lane generator, 2026-12-23, against 42 before; ≈ 15 per sample
@@ -178,6 +204,11 @@ impl RandomSource {
 /// one engine block's worth.
 static ZEROS: [f64; BLOCK] = [0.0; BLOCK];
 
+/// `m` ≤ [`BLOCK`] zeros: the slow noise of an engine block without any.
+pub(crate) fn zeros(m: usize) -> &'static [f64] {
+    &ZEROS[..m]
+}
+
 /// Slow-noise values made per call of [`SlowAxis::fill_three`]: the fill's own piece
 /// ([`FILL_PIECE`], 4096), so that its per-piece work (each term's updates in the piece,
 /// the piece's bookkeeping) is spread over a whole piece rather than one block's 256.
@@ -274,6 +305,9 @@ pub(crate) struct Ahead {
     lp_draws: [usize; 3],
     slow: bool,
     modelled: bool,
+    /// The slow noise is zero throughout and the thread leaves it out
+    /// ([`Ahead::with_zero_slow`]).
+    zero_slow: bool,
     /// The axes whose white noise the thread draws.
     white: [bool; 3],
     /// The rest of the white noise, drawn by the consumer in line.
@@ -335,9 +369,25 @@ impl Ahead {
             lp_draws,
             slow: sx,
             modelled,
+            zero_slow: false,
             white,
             local: local.map(Box::new),
         }
+    }
+
+    /// Marks a thread started without `sx` for a run whose slow noise is zero throughout
+    /// ([`RandomSource::slow_is_zero`]): the consumer takes [`zeros`] as its slow noise
+    /// ([`Ahead::zero_slow`]) instead of a chunk of zeros written and read across threads.
+    pub(crate) fn with_zero_slow(mut self) -> Ahead {
+        debug_assert!(!self.slow && !self.modelled);
+        self.zero_slow = true;
+        self
+    }
+
+    /// Whether the slow noise is zero throughout and not in the chunks
+    /// ([`Ahead::with_zero_slow`]).
+    pub(crate) fn zero_slow(&self) -> bool {
+        self.zero_slow
     }
 }
 

@@ -424,12 +424,16 @@ impl<S: Scenario> Simulator<S> {
                 // when it spans two of the thread's chunks).
                 Randoms::Ahead(a) => {
                     let modelled = a.modelled();
+                    let slow = a.zero_slow().then(|| {
+                        let z = crate::signal::draws::zeros(m);
+                        [z, z, z]
+                    });
                     let fallback = BlockIo::of(eps, sx, m);
                     let (e, x) = a.take_views((fallback.eps, fallback.sx), &mut st.lowpass_eps, m);
                     let mut io = BlockIo {
                         eps: e,
                         sx: x,
-                        slow: None,
+                        slow,
                     };
                     if !modelled {
                         st.block_conditions(&self.scenario, &k, cond, start, m);
@@ -946,12 +950,19 @@ fn modelled_inputs<S: Scenario + Send + 'static>(
 /// by the consumer. `slow` whether the run has the slow-noise stage (the full chain).
 fn noise_ahead(src: RandomSource, ahead: [bool; 3], total: u64, slow: bool) -> Ahead {
     let lp_draws = src.lp_draws();
+    // Slow noise that is zero throughout is left out of the chunks: the consumer takes a
+    // block of zeros instead (the same values, none written or read across threads).
+    let zero_slow = slow && src.slow_is_zero();
     let (mut src, local) = if ahead == [true; 3] {
         (src, None)
     } else {
         let (a, l) = src.split(ahead);
         (a, Some(l))
     };
+    if zero_slow {
+        let produce: Producer = Box::new(move |e, _, l, m| src.draw_white_only(e, l, m));
+        return Ahead::start(total, lp_draws, false, false, local, produce).with_zero_slow();
+    }
     let produce: Producer = Box::new(move |e, s, l, m| src.draw(e, s, l, m));
     Ahead::start(total, lp_draws, slow, false, local, produce)
 }

@@ -1328,6 +1328,41 @@ mod tests {
     }
 
     #[test]
+    fn drawing_ahead_with_slow_noise_zero_throughout_gives_the_same_bits() {
+        // The catalog's ADXL335 has no slow term: with the slow-noise stage on, the drawing
+        // thread leaves its zeros out of the chunks and the consumer takes a static block.
+        let p = derive(
+            &crate::spec::catalog::get("adxl335").unwrap().unwrap(),
+            Convention::Datasheet,
+        );
+        let make = |ahead: Option<AheadWork>| {
+            let cfg = SimConfig {
+                rate_hz: 1000.0,
+                duration_s: 30.0,
+                seed: 4,
+                chain: Chain::full(),
+                ..SimConfig::default()
+            };
+            let still = Still::new(Orientation::default(), 9.81);
+            let mut s = Simulator::new(Part::new(&p, Instance::Typical), still, cfg).unwrap();
+            if let Some(work) = ahead {
+                assert!(s.draw_ahead(2, work));
+            }
+            s
+        };
+        let inline = make(None);
+        match &inline.randoms {
+            Randoms::Inline(src) => assert!(src.slow_is_zero(), "the case this test is for"),
+            _ => unreachable!("not drawn ahead"),
+        }
+        let want = bits(&collect(inline, 4096));
+        for chunk in [1, 257, 5000, 30_000] {
+            let got = bits(&collect(make(Some(AheadWork::Noise)), chunk));
+            assert!(got == want, "chunk {chunk}");
+        }
+    }
+
+    #[test]
     fn drawing_ahead_on_a_thread_never_changes_the_bits() {
         // 100 s at 1 kHz: several of the drawing thread's chunks, the last one partial.
         let n = 100_000;

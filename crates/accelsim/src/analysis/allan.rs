@@ -968,7 +968,7 @@ fn finish_analysis(
 pub const SLOPE_MARGIN: f64 = 0.1;
 
 /// How far (in standard errors of the difference: the point's and the longer τ's fit's
-/// prediction there, [`prediction_variance`]) a short-τ σ̂² must lie below that fit to be
+/// prediction there, from that fit's covariance) a short-τ σ̂² must lie below that fit to be
 /// dropped as low-pass-shaped ([`fit_noise_with`]): 2, one-sided — an unfiltered record
 /// loses its shortest τ by chance at most 2.3 % of the time (a little precision), while a
 /// filter's deficit left in the range would bias ν.

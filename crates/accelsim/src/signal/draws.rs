@@ -200,8 +200,8 @@ impl RandomSource {
     }
 }
 
-/// Zeros handed out by [`RandomSource::draw_views`] as the slow noise of a run without it:
-/// one engine block's worth.
+/// Zeros handed out as the slow noise of a run without any, by [`RandomSource::draw_views`]
+/// and, for a drawing thread that leaves them out, [`zeros`]: one engine block's worth.
 static ZEROS: [f64; BLOCK] = [0.0; BLOCK];
 
 /// `m` ≤ [`BLOCK`] zeros: the slow noise of an engine block without any.

@@ -390,7 +390,9 @@ impl<S: Scenario> Simulator<S> {
     /// then the filter recursion, saturation and mask ([`FullChain::block_output`]: the
     /// three axes' chains side by side, so their latencies overlap). With a drawing thread,
     /// the block's first steps are the thread's, and the rest works on them where the
-    /// thread wrote them ([`BlockIo`]: in its chunk, not copied out). Every per-sample
+    /// thread wrote them ([`BlockIo`]: in its chunk, not copied out; slow noise that is
+    /// zero throughout is not in the chunk, and the model writes into the block's own
+    /// buffer, reading a static block of zeros). Every per-sample
     /// value depends only on the sample's index and the streams' positions, so the output
     /// does not depend on the block or chunk size.
     fn fill_full(&mut self, out: &mut [Sample]) -> usize {
@@ -421,7 +423,9 @@ impl<S: Scenario> Simulator<S> {
                 }
                 // The drawing thread has drawn the noise and, with `Model`, run the same
                 // two steps; the block is worked on where the thread left it (copied only
-                // when it spans two of the thread's chunks).
+                // when it spans two of the thread's chunks), but for slow noise that is
+                // zero throughout, which the thread leaves out: its values come from a
+                // static block of zeros and the model output goes to `bufs.sx`.
                 Randoms::Ahead(a) => {
                     let modelled = a.modelled();
                     let slow = a.zero_slow().then(|| {
@@ -552,7 +556,9 @@ struct BlockBuffers {
     /// The slow noise where [`RandomSource::draw_views`] cannot hand it out in place.
     slow: [[f64; BLOCK]; 3],
     /// The model output x; on input the slow noise where it comes in this buffer (taken
-    /// from a drawing thread's chunk that the block spans the end of).
+    /// from a drawing thread's chunk that the block spans the end of). Also the model's
+    /// output, and nothing on input, where a drawing thread leaves out slow noise that is
+    /// zero throughout.
     sx: [[f64; BLOCK]; 3],
     /// The block's true specific force and temperature.
     cond: Conditions,
@@ -947,7 +953,9 @@ fn modelled_inputs<S: Scenario + Send + 'static>(
 
 /// The drawing thread of [`AheadWork::Noise`] for a run of `total` samples: the slow noise
 /// and the white noise of the axes in `ahead`; the other axes' white noise is drawn in line
-/// by the consumer. `slow` whether the run has the slow-noise stage (the full chain).
+/// by the consumer. `slow` whether the run has the slow-noise stage (the full chain); slow
+/// noise that is zero throughout ([`RandomSource::slow_is_zero`]) the thread only moves
+/// on, and the consumer takes zeros for it ([`Ahead::with_zero_slow`]).
 fn noise_ahead(src: RandomSource, ahead: [bool; 3], total: u64, slow: bool) -> Ahead {
     let lp_draws = src.lp_draws();
     // Slow noise that is zero throughout is left out of the chunks: the consumer takes a
@@ -1331,10 +1339,20 @@ mod tests {
     fn drawing_ahead_with_slow_noise_zero_throughout_gives_the_same_bits() {
         // The catalog's ADXL335 has no slow term: with the slow-noise stage on, the drawing
         // thread leaves its zeros out of the chunks and the consumer takes a static block.
-        let p = derive(
+        // With its one-pole filter, and behind a 4-pole anti-alias filter (low-pass axes).
+        for anti_alias in [false, true] {
+            slow_noise_zero_throughout(anti_alias);
+        }
+    }
+
+    fn slow_noise_zero_throughout(anti_alias: bool) {
+        let mut p = derive(
             &crate::spec::catalog::get("adxl335").unwrap().unwrap(),
             Convention::Datasheet,
         );
+        if anti_alias {
+            p.anti_alias = Some((4, 200.0));
+        }
         let make = |ahead: Option<AheadWork>| {
             let cfg = SimConfig {
                 rate_hz: 1000.0,
@@ -1357,8 +1375,28 @@ mod tests {
         }
         let want = bits(&collect(inline, 4096));
         for chunk in [1, 257, 5000, 30_000] {
-            let got = bits(&collect(make(Some(AheadWork::Noise)), chunk));
-            assert!(got == want, "chunk {chunk}");
+            let ahead = make(Some(AheadWork::Noise));
+            match &ahead.randoms {
+                Randoms::Ahead(a) => assert!(a.zero_slow(), "the zeros left out of the chunks"),
+                _ => unreachable!("drawn ahead"),
+            }
+            let got = bits(&collect(ahead, chunk));
+            assert!(got == want, "anti-alias {anti_alias}, chunk {chunk}");
+        }
+        // Each division of the white noise between the threads (the balance takes all
+        // three axes ahead for this part).
+        for ahead in [
+            [true, false, false],
+            [true, true, false],
+            [false, false, false],
+        ] {
+            let mut s = make(None);
+            let Randoms::Inline(src) = std::mem::replace(&mut s.randoms, Randoms::Taken) else {
+                unreachable!("not drawn ahead")
+            };
+            s.randoms = Randoms::Ahead(Box::new(noise_ahead(src, ahead, s.total, true)));
+            let got = bits(&collect(s, 777));
+            assert!(got == want, "anti-alias {anti_alias}, ahead {ahead:?}");
         }
     }
 

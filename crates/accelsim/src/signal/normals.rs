@@ -291,11 +291,35 @@ impl NormalStream {
     /// `out.len() / 4` steps of the four lanes (`out.len()` a multiple of 4).
     fn steps(&mut self, out: &mut [f64]) {
         #[cfg(target_arch = "x86_64")]
+        if crate::signal::wide::avx512() {
+            // SAFETY: the CPU has AVX-512F and VL (`wide::avx512`), and so AVX2.
+            return unsafe { self.steps_avx512(out) };
+        }
+        #[cfg(target_arch = "x86_64")]
         if crate::signal::wide::avx2() {
             // SAFETY: the CPU has AVX2 (`wide::avx2`).
             return unsafe { self.steps_avx2(out) };
         }
         self.steps_scalar(out);
+    }
+
+    /// [`NormalStream::steps_lanes`] compiled for AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn steps_avx2(&mut self, out: &mut [f64]) {
+        // SAFETY: this function's features are the body's.
+        unsafe { self.steps_lanes(out) }
+    }
+
+    /// [`NormalStream::steps_lanes`] compiled where the CPU has AVX-512F and VL as well:
+    /// the same AVX2 operations, on the same operands, which the compiler may lower to
+    /// AVX-512's forms (a 64-bit rotation is one instruction there, three in AVX2). The
+    /// integer results and so the bits are the same.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,avx512f,avx512vl")]
+    unsafe fn steps_avx512(&mut self, out: &mut [f64]) {
+        // SAFETY: this function's features include the body's.
+        unsafe { self.steps_lanes(out) }
     }
 
     /// Lane `l`'s next Xoshiro256++ output.
@@ -366,9 +390,13 @@ impl NormalStream {
     /// [`NormalStream::steps`], the four lanes side by side in AVX2 registers: the same
     /// integer and IEEE 754 operations on the same operands as [`NormalStream::steps_scalar`]
     /// (no FMA), a lane that fails the first test finished by [`NormalStream::rest`].
+    ///
+    /// # Safety
+    /// The CPU must have AVX2; the body is inlined into [`NormalStream::steps_avx2`] and
+    /// [`NormalStream::steps_avx512`], which enable it.
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    unsafe fn steps_avx2(&mut self, out: &mut [f64]) {
+    #[inline(always)]
+    unsafe fn steps_lanes(&mut self, out: &mut [f64]) {
         use std::arch::x86_64::*;
         // SAFETY (every load and store below): `[u64; 4]` and each group of `out` are 32
         // bytes, read and written unaligned; the table indices are ≤ 255 + 1 < 257.
@@ -659,6 +687,29 @@ mod tests {
             wide::baseline(|| b.fill(&mut vb));
             assert!(va.iter().zip(&vb).all(|(x, y)| x.to_bits() == y.to_bits()));
             // The lanes end in the same state.
+            assert_eq!(a.s, b.s, "key {key}");
+        }
+    }
+
+    #[test]
+    #[cfg(target_arch = "x86_64")]
+    fn the_avx512_path_gives_the_avx2_bits() {
+        if !(std::arch::is_x86_feature_detected!("avx512f")
+            && std::arch::is_x86_feature_detected!("avx512vl"))
+        {
+            return;
+        }
+        for key in [0, 7, 2026] {
+            let mut a = NormalStream::from_key(key);
+            let mut b = a.clone();
+            let mut va = vec![0.0; 1 << 18];
+            let mut vb = vec![0.0; 1 << 18];
+            // SAFETY: the CPU has AVX-512F and VL, checked above (and so AVX2).
+            unsafe {
+                a.steps_avx512(&mut va);
+                b.steps_avx2(&mut vb);
+            }
+            assert!(va.iter().zip(&vb).all(|(x, y)| x.to_bits() == y.to_bits()));
             assert_eq!(a.s, b.s, "key {key}");
         }
     }

@@ -19,6 +19,22 @@ pub(crate) fn avx2() -> bool {
     }
 }
 
+/// Whether to take an AVX-512 path where there is one: the CPU has AVX-512F and VL (checked
+/// once; a load afterwards).
+#[inline(always)]
+pub(crate) fn avx512() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx512f")
+            && std::arch::is_x86_feature_detected!("avx512vl")
+            && !forced_baseline()
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
 /// Defines `$avx2`, a copy of the method `$body` compiled with AVX2 enabled, and makes
 /// `$name` call it where the CPU has AVX2, else `$body` as built. `$body` must be
 /// `#[inline(always)]` so that its code is compiled into the copy.

@@ -29,7 +29,8 @@
 //! a fraction of the cost (`below_curve`).
 //! The AVX2 path (chosen at run time, as by `signal::wide`) takes the first line four lanes
 //! at a time and hands a lane that fails it to the same scalar code as the baseline path,
-//! so the two paths give the same bits.
+//! so the two paths give the same bits. Where the CPU has AVX-512F and VL, the same code is
+//! compiled for them too (integer operations only change form there), and taken instead.
 //!
 //! This replaced one Xoshiro256++ per stream through `rand_distr::StandardNormal` (the
 //! same method, one draw at a time) as the white noise's generator: a value-breaking

@@ -5,6 +5,8 @@
 //! AVX2 only — not FMA — and Rust never fuses or reorders floating-point operations on its
 //! own, so every operation is the same IEEE 754 operation on the same operands: **the bits
 //! do not depend on the path** (the tests compare the two paths where the CPU has both).
+//! [`avx512`] tells the one loop that also has an AVX-512 build (the white normals' step)
+//! where to take it.
 
 /// Whether to take the AVX2 path: the CPU has it (checked once; a load afterwards).
 #[inline(always)]

@@ -674,22 +674,30 @@ mod tests {
         }
     }
 
-    #[test]
-    fn the_avx2_path_gives_the_baseline_bits() {
-        if !wide::has_avx2() {
-            return;
-        }
+    /// Two ways of drawing 2¹⁸ normals from the same streams give the same bits and leave
+    /// the lanes in the same state.
+    fn same_draws(
+        one: impl Fn(&mut NormalStream, &mut [f64]),
+        other: impl Fn(&mut NormalStream, &mut [f64]),
+    ) {
         for key in [0, 7, 2026] {
             let mut a = NormalStream::from_key(key);
             let mut b = a.clone();
             let mut va = vec![0.0; 1 << 18];
             let mut vb = vec![0.0; 1 << 18];
-            a.fill(&mut va);
-            wide::baseline(|| b.fill(&mut vb));
+            one(&mut a, &mut va);
+            other(&mut b, &mut vb);
             assert!(va.iter().zip(&vb).all(|(x, y)| x.to_bits() == y.to_bits()));
-            // The lanes end in the same state.
             assert_eq!(a.s, b.s, "key {key}");
         }
+    }
+
+    #[test]
+    fn the_avx2_path_gives_the_baseline_bits() {
+        if !wide::has_avx2() {
+            return;
+        }
+        same_draws(|s, v| s.fill(v), |s, v| wide::baseline(|| s.fill(v)));
     }
 
     #[test]
@@ -700,19 +708,11 @@ mod tests {
         {
             return;
         }
-        for key in [0, 7, 2026] {
-            let mut a = NormalStream::from_key(key);
-            let mut b = a.clone();
-            let mut va = vec![0.0; 1 << 18];
-            let mut vb = vec![0.0; 1 << 18];
-            // SAFETY: the CPU has AVX-512F and VL, checked above (and so AVX2).
-            unsafe {
-                a.steps_avx512(&mut va);
-                b.steps_avx2(&mut vb);
-            }
-            assert!(va.iter().zip(&vb).all(|(x, y)| x.to_bits() == y.to_bits()));
-            assert_eq!(a.s, b.s, "key {key}");
-        }
+        // SAFETY (both): the CPU has AVX-512F and VL, checked above (and so AVX2).
+        same_draws(
+            |s, v| unsafe { s.steps_avx512(v) },
+            |s, v| unsafe { s.steps_avx2(v) },
+        );
     }
 
     #[test]

@@ -80,7 +80,7 @@ impl RandomSource {
     pub(crate) fn slow_is_zero(&self) -> bool {
         self.slow
             .as_ref()
-            .is_some_and(|s| s.used == s.values[0].len() && s.axes.iter().all(|a| !a.is_active()))
+            .is_some_and(|s| s.used == s.values[0].len() && s.all_zero())
     }
 
     /// [`RandomSource::draw`] of a source whose slow noise is all zeros
@@ -138,7 +138,7 @@ impl RandomSource {
             return [f0, f1, f2];
         };
         let none_buffered = slow.used == slow.values[0].len();
-        if none_buffered && m <= ZEROS.len() && slow.axes.iter().all(|a| !a.is_active()) {
+        if none_buffered && m <= ZEROS.len() && slow.all_zero() {
             // No axis has slow noise: the zeros a fill would write, each axis's position
             // moved on as the fill would move it.
             for a in slow.axes.iter_mut() {
@@ -225,6 +225,12 @@ struct SlowAhead {
 }
 
 impl SlowAhead {
+    /// Whether no axis has a slow term, so that every value is zero: the one test behind
+    /// [`RandomSource::slow_is_zero`] and [`RandomSource::draw_views`]'s block of zeros.
+    fn all_zero(&self) -> bool {
+        self.axes.iter().all(|a| !a.is_active())
+    }
+
     /// The next [`SLOW_AHEAD`] values of each axis into `values`, none handed out.
     fn refill(&mut self) {
         let [v0, v1, v2] = &mut self.values;

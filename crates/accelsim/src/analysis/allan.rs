@@ -2236,6 +2236,53 @@ mod tests {
     }
 
     #[test]
+    fn at_1e8_samples_the_range_leaves_out_what_the_filter_shapes() {
+        // The ADXL335 z output of the dip test below, 10⁸ samples at 1 kHz, on its exact
+        // Allan variances (octaves to 2²⁵ samples). Against the fit of the longer τ with the
+        // tail term, τ = 8 ms is hundreds of its standard errors off, τ = 16 ms about 8 and
+        // τ = 32 ms a few hundredths. The range test, whose spread adds the prediction's to
+        // the point's, must leave out τ ≤ 8 ms; it keeps 16 ms (docs/BENCHMARKS.md, seventh
+        // part, prints ν's bias from that: about one stated 1σ at this length).
+        let g = 9.80665;
+        let (nu, t_f, fs, samples): (f64, f64, f64, usize) =
+            (300e-6 * g, 3.2e-3, 1000.0, 100_000_000);
+        let phi = (-1.0 / (fs * t_f)).exp();
+        let var = nu * nu / (4.0 * t_f);
+        let h = 1.0 / (fs * t_f);
+        let recorded = nu * (h / 2.0 * (1.0 + phi) / (1.0 - phi)).sqrt();
+        let exact: Vec<(usize, f64, f64, usize)> = (0..26)
+            .map(|k| {
+                let m = 1usize << k;
+                let a = ar1_avar(var, phi, m);
+                (m, m as f64 / fs, a.sqrt(), samples - 2 * m + 1)
+            })
+            .collect();
+        let options = FitOptions {
+            replicates: 0,
+            ..FitOptions::default()
+        };
+        // Each point's misfit against the fit of the longer τ with the tail term, in the
+        // point's own standard errors σ²·√(2/d).
+        let pts = positive(&exact);
+        let misfit = |i: usize| {
+            let g = raw_fit_with(&pts[i + 1..], samples, true);
+            let pred = model_of(&[g.c[0], g.c[1], g.c[2], g.deficit], &basis4(pts[i].1));
+            let d = edf(NoiseType::WhiteFm, samples, pts[i].0);
+            (pts[i].2 - pred) / (pred * (2.0 / d).sqrt())
+        };
+        let (m8, m16, m32) = (misfit(3), misfit(4), misfit(5));
+        eprintln!("misfit in s.e.: 8 ms {m8:.1}, 16 ms {m16:.2}, 32 ms {m32:.3}");
+        assert!(m8.abs() > 100.0 && m32.abs() < 1.0, "{m8} {m32}");
+        let f = fit_noise_samples(samples, fs, &exact, &options).unwrap();
+        eprintln!(
+            "10⁸ samples: {} left out, ν/ν_rec {:.6}",
+            f.excluded_short,
+            f.white.value / recorded
+        );
+        assert!(f.excluded_short >= 4, "{}", f.excluded_short);
+    }
+
+    #[test]
     fn a_dip_of_the_long_taus_does_not_pass_for_a_low_pass() {
         // 600 s at 1 kHz of the default ADXL335 z output: white noise of 300 µg/√Hz through
         // its 3.2 ms RC filter. On the exact Allan variances the range starts where the

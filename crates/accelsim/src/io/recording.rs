@@ -1356,6 +1356,17 @@ fn in_range(y: f64) -> bool {
     y.abs() <= MAX_ABS_ACCEL_MPS2
 }
 
+/// The index of the first value of `v` out of range ([`in_range`]): one test of the whole
+/// slice without an exit (which vectorises), then a search only where one is.
+fn first_out_of_range(v: &[f64]) -> Option<usize> {
+    let out = |y: &f64| !in_range(*y);
+    if v.iter().fold(false, |b, y| b | out(y)) {
+        v.iter().position(out)
+    } else {
+        None
+    }
+}
+
 /// How [`parse_rows`] scales the columns it gathers, and where it notes the first value
 /// out of range of each scaled one.
 struct Gathered<'a> {
@@ -1407,12 +1418,11 @@ fn parse_rows(
             for (o, row) in col.iter_mut().zip(data.chunks_exact(row_bytes)) {
                 *o = value(row, c) * scale;
             }
-            // One test of the piece, then the first value out of range (as `channels`).
-            let out = |y: &f64| !in_range(*y);
-            let scaled = g.scales[c].is_some();
-            if scaled && g.bad[c].is_none() && col.iter().fold(false, |b, y| b | out(y)) {
-                let j = col.iter().position(out).expect("one is out of range");
-                g.bad[c] = Some((g.row0 + j, value(&data[j * row_bytes..], c)));
+            // The first value out of range of a scaled column (as `channels`).
+            if g.scales[c].is_some() && g.bad[c].is_none() {
+                if let Some(j) = first_out_of_range(col) {
+                    g.bad[c] = Some((g.row0 + j, value(&data[j * row_bytes..], c)));
+                }
             }
         }
     }
@@ -2296,11 +2306,10 @@ impl NpyStream {
                     let mut bufs = spare.try_recv().unwrap_or_else(|_| vec![Vec::new(); k]);
                     gather(data, cols, idx, scales, &mut bufs);
                     for (pos, buf) in bufs.iter().enumerate() {
-                        let out = |y: &f64| !in_range(*y);
-                        // One test of the whole chunk, then the first value out of range.
-                        if bad[pos].is_none() && buf.iter().fold(false, |b, y| b | out(y)) {
-                            let j = buf.iter().position(out).expect("one is out of range");
-                            bad[pos] = Some((row + j, value_at(data, cols, j, idx[pos])));
+                        if bad[pos].is_none() {
+                            if let Some(j) = first_out_of_range(buf) {
+                                bad[pos] = Some((row + j, value_at(data, cols, j, idx[pos])));
+                            }
                         }
                     }
                     // The receiver stops only when this thread does.

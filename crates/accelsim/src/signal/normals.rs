@@ -703,9 +703,7 @@ mod tests {
     #[test]
     #[cfg(target_arch = "x86_64")]
     fn the_avx512_path_gives_the_avx2_bits() {
-        if !(std::arch::is_x86_feature_detected!("avx512f")
-            && std::arch::is_x86_feature_detected!("avx512vl"))
-        {
+        if !wide::has_avx512() {
             return;
         }
         // SAFETY (both): the CPU has AVX-512F and VL, checked above (and so AVX2).

@@ -556,9 +556,8 @@ struct BlockBuffers {
     /// The slow noise where [`RandomSource::draw_views`] cannot hand it out in place.
     slow: [[f64; BLOCK]; 3],
     /// The model output x; on input the slow noise where it comes in this buffer (taken
-    /// from a drawing thread's chunk that the block spans the end of). Also the model's
-    /// output, and nothing on input, where a drawing thread leaves out slow noise that is
-    /// zero throughout.
+    /// from a drawing thread's chunk that the block spans the end of), nothing where a
+    /// drawing thread leaves out slow noise that is zero throughout.
     sx: [[f64; BLOCK]; 3],
     /// The block's true specific force and temperature.
     cond: Conditions,

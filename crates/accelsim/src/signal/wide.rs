@@ -89,6 +89,20 @@ fn forced_baseline() -> bool {
     false
 }
 
+/// Whether this CPU has AVX-512F and VL (an AVX-512 path's features).
+#[cfg(test)]
+pub(crate) fn has_avx512() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx512f")
+            && std::arch::is_x86_feature_detected!("avx512vl")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
 /// Whether this CPU takes the AVX2 path.
 #[cfg(test)]
 pub(crate) fn has_avx2() -> bool {

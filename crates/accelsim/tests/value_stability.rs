@@ -6,8 +6,9 @@
 //! theory (the statistical tests do that). If one of these tests fails, the change is
 //! value-breaking: every seeded result users have recorded changes. Make such a change
 //! only deliberately, update the pins, and note it in CHANGELOG.md as value-breaking.
-//! (The samples' pins last changed when the white noise moved to four lanes per stream:
-//! CHANGELOG.md.)
+//! (The samples' pins last changed when the white noise moved to four lanes per stream;
+//! the full chain's were added when the one-pole filter's recursion moved to groups of
+//! eight samples, a value-breaking change of its own: CHANGELOG.md.)
 
 use accelsim::model::equations::ModelForm;
 use accelsim::model::params::SlowNoise;
@@ -46,6 +47,10 @@ const PINNED_NORMALS: [u64; 5] = [
 const PINNED_STREAM: [u64; 3] = [0x1ccc2b673cd67c94, 0xb1e9ccb9899686ed, 0x9200c507d069cf15];
 
 fn seeded_run(chunk: usize) -> Vec<Sample> {
+    seeded_run_with(chunk, Default::default(), 5)
+}
+
+fn seeded_run_with(chunk: usize, chain: accelsim::signal::sim::Chain, n: usize) -> Vec<Sample> {
     let spec = accelsim::spec::catalog::get("ADXL335").unwrap().unwrap();
     let params = derive(&spec, Convention::Datasheet);
     let part = Part::new(
@@ -63,18 +68,18 @@ fn seeded_run(chunk: usize) -> Vec<Sample> {
         part_index: 0,
         model: ModelForm::General,
         noise: true,
-        chain: Default::default(),
+        chain,
     };
     let still = Still::new(Orientation::default(), 9.8106);
     let mut sim = Simulator::new(part, still, cfg).unwrap();
     let mut out = Vec::new();
     let mut buf = vec![[0.0; 3]; chunk];
-    while out.len() < 5 {
-        let n = sim.fill(&mut buf);
-        assert!(n > 0);
-        out.extend_from_slice(&buf[..n]);
+    while out.len() < n {
+        let got = sim.fill(&mut buf);
+        assert!(got > 0);
+        out.extend_from_slice(&buf[..got]);
     }
-    out.truncate(5);
+    out.truncate(n);
     out
 }
 
@@ -150,5 +155,57 @@ fn slow_noise_of_a_seeded_axis_is_pinned() {
             "pieces of {piece}: got {:?}",
             picks.map(|i| out[i])
         );
+    }
+}
+
+/// Samples 0, 1, 7, 8, 9, 15 and 16 (m/s², x y z) of the seeded run of
+/// `first_samples_of_a_seeded_adxl335_run_are_pinned` with every stage of the chain on
+/// (`Chain::full`): the one-pole filter's first sample, the ends of its first two groups of
+/// eight (`signal::onepole`) and the samples beside them; decimal values in comments.
+const PINNED_FULL_CHAIN: [(usize, [u64; 3]); 7] = [
+    (
+        0,
+        [0xc006222490c97cc1, 0xbfa68f53d541c4fd, 0x401c9fc0092a26a7],
+    ), // -2.76667130579844, -0.04406225183709898, 7.156005995938961
+    (
+        1,
+        [0xc005e84913382437, 0xbfaae169e175ff0a, 0x401c8b99c7fc6eac],
+    ), // -2.7384206296451583, -0.05250101926048785, 7.136328816206213
+    (
+        7,
+        [0xc0061b46042e20dd, 0xbfa7f27bc03189e2, 0x401c729fd2bca0e1],
+    ), // -2.7633171392991316, -0.04677187653648553, 7.111937802088705
+    (
+        8,
+        [0xc0061a4f2d96fa9e, 0xbfa5f3a957711ab4, 0x401c6a06b123d215],
+    ), // -2.7628463327121855, -0.042874614643144154, 7.10354115277416
+    (
+        9,
+        [0xc005f613987ee451, 0xbfaa592b4f163cfe, 0x401c4089cde59c4f],
+    ), // -2.7451545633053134, -0.05146155682006713, 7.06302568162853
+    (
+        15,
+        [0xc0060e962ab223ea, 0xbfa96a2a14dd9427, 0x401c72ac24482ea4],
+    ), // -2.7571223579038717, -0.049638094946921556, 7.111984793573047
+    (
+        16,
+        [0xc00618941cc7a2e7, 0xbf94e55ab6b5f04a, 0x401ca683731bcdb6],
+    ), // -2.762001252024095, -0.020406167413497912, 7.162610815593714
+];
+
+#[test]
+fn samples_of_a_seeded_full_chain_run_are_pinned() {
+    // As above, with every stage on; read in chunks of 20, 3 and 1.
+    for chunk in [20, 3, 1] {
+        let got = seeded_run_with(chunk, accelsim::signal::sim::Chain::full(), 20);
+        for (i, pin) in PINNED_FULL_CHAIN {
+            let s = got[i];
+            assert_eq!(
+                s.map(f64::to_bits),
+                pin,
+                "sample {i} (chunk {chunk}): got {s:?}, pinned {:?}",
+                pin.map(f64::from_bits)
+            );
+        }
     }
 }

@@ -652,7 +652,7 @@ impl TraceRecorder {
             self.temperature.push(t);
         }
         self.seen += 1;
-        if self.seen % self.bucket == 0 {
+        if self.seen.is_multiple_of(self.bucket) {
             self.close();
         }
     }
@@ -674,7 +674,7 @@ impl TraceRecorder {
 
     /// Ends the last (partial) bucket.
     pub fn finish(&mut self) {
-        if self.seen % self.bucket != 0 {
+        if !self.seen.is_multiple_of(self.bucket) {
             self.close();
         }
     }

@@ -479,7 +479,7 @@ fn second_differences_squared(a: &[f64], b: &[f64], c: &[f64]) -> f64 {
 const RESIDUE_COLUMN: usize = 1 << 17;
 /// Residues per window of [`far_sums`] (at most [`TILE`]).
 const RESIDUE_WINDOW: usize = 512;
-const _: () = assert!(RESIDUE_WINDOW <= TILE && RESIDUE_COLUMN % RESIDUE_WINDOW == 0);
+const _: () = assert!(RESIDUE_WINDOW <= TILE && RESIDUE_COLUMN.is_multiple_of(RESIDUE_WINDOW));
 
 /// Σ_k (S\[k+2m\] − 2S\[k+m\] + S\[k\])² for each factor m of `far` (sorted, each a
 /// multiple of C = [`RESIDUE_COLUMN`]), k = 0 … len − 2m − 1.

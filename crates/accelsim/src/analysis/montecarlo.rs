@@ -102,7 +102,7 @@ pub fn run_members<S: Scenario + Clone + Sync>(
         .map(|k| {
             let m = member(params, scenario, cfg, k);
             let d = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
-            if d % 64 == 0 || d == count {
+            if d.is_multiple_of(64) || d == count {
                 progress(d);
             }
             m

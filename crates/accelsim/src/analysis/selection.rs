@@ -437,7 +437,7 @@ pub fn run<S: Scenario + Clone + Sync>(
         .map(|k| {
             let m = member(params, scenario, attitude, cfg, cal_motion.as_ref(), k);
             let d = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
-            if d % 16 == 0 || d == cfg.mc.members {
+            if d.is_multiple_of(16) || d == cfg.mc.members {
                 progress(d);
             }
             m

@@ -802,7 +802,7 @@ mod tests {
             bias_mps2: [0.1 + k as f64 / 3.0, -1e-300, 5e-324],
             scale_error: [1.0 / 7.0, 0.0, -0.0],
             mean_mps2: [0.0, 0.0, 9.81],
-            tilt_error_deg: (k % 2 == 0).then_some(0.3),
+            tilt_error_deg: k.is_multiple_of(2).then_some(0.3),
             velocity_drift_mps: f64::INFINITY,
             position_drift_m: 1e300,
             noise_mps2: 0.1 + 0.2,

@@ -391,7 +391,7 @@ impl<A: Fn(f64) -> Rotation3<f64>> Navigator<A> {
         let h_aid = t.h;
         self.sensor = Some(self.propagate(s, &d_body, &dv_y, dt, h_aid));
         self.truth = Some(self.propagate(t, &d_body, &dv_f, dt, h_aid));
-        if self.step % 1000 == 0 {
+        if self.step.is_multiple_of(1000) {
             for st in [self.sensor.as_mut(), self.truth.as_mut()]
                 .into_iter()
                 .flatten()

@@ -360,7 +360,7 @@ pub(crate) mod tests {
     fn time_text_equals_ryu_for_the_first_rows_of_many_rates() {
         let mut checked = 0;
         for rate in (1..=4000).map(f64::from).chain(EXACT).chain(INEXACT) {
-            let n = if rate <= 4000.0 && rate.fract() == 0.0 && rate as u64 % 100 == 0 {
+            let n = if rate <= 4000.0 && rate.fract() == 0.0 && (rate as u64).is_multiple_of(100) {
                 20_000
             } else {
                 300

@@ -14,5 +14,6 @@ pub mod draws;
 pub mod lowpass;
 pub mod noise;
 pub mod normals;
+pub(crate) mod onepole;
 pub mod sim;
 pub(crate) mod wide;

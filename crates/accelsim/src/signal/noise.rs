@@ -1078,7 +1078,7 @@ mod tests {
             ax.total += ax.slope;
             ax.index += 1;
             let i = ax.index;
-            if i % step != 0 {
+            if !i.is_multiple_of(step) {
                 continue;
             }
             for t in &mut ax.terms {

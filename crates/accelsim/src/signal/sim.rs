@@ -24,6 +24,7 @@ use crate::signal::draws::{Ahead, Producer, RandomSource, Randoms};
 use crate::signal::lowpass::LowPass;
 use crate::signal::noise::{turn_on_bias, SlowAxis, SlowNoise};
 use crate::signal::normals::NormalStream;
+use crate::signal::onepole;
 use crate::signal::wide::twin;
 use crate::stream::Process;
 use crate::world::scenario::Scenario;
@@ -149,6 +150,8 @@ struct FullChain {
     /// The lowpass axes' standard normal draws of the current block.
     lowpass_eps: [Vec<f64>; 3],
     started: bool,
+    /// The one-pole filters' recursion where it stands (after the first sample).
+    run: onepole::State,
     temperature: Temperature,
     turn_on: Vector3<f64>,
     bias_tempco: Vector3<f64>,
@@ -400,7 +403,6 @@ impl<S: Scenario> Simulator<S> {
         let k = self.block_constants();
         let st = self.full.as_mut().expect("full chain");
         let mut bufs = BlockBuffers::default();
-        let mut z = [0, 1, 2].map(|i| st.filters[i].as_ref().map_or(0.0, |f| f.z));
         let mut start = self.next;
         for block in out[..n].chunks_mut(BLOCK) {
             let m = block.len();
@@ -448,12 +450,12 @@ impl<S: Scenario> Simulator<S> {
                 Randoms::Taken => unreachable!("draw_ahead restores the randoms"),
             };
             st.apply_lowpass(&mut io.sx, m);
-            st.block_output(&k, &io, &mut z, block);
+            st.block_output(&k, &io, block);
             start += m as u64;
         }
         for (i, f) in st.filters.iter_mut().enumerate() {
             if let Some(f) = f {
-                f.z = z[i];
+                f.z = st.run.last[i];
             }
         }
         self.next += n as u64;
@@ -473,20 +475,15 @@ struct BlockConstants {
     fixed_dt: Option<f64>,
     /// Sample interval, s.
     dt: f64,
-    /// Per-axis filter coefficients a, 1 − a, q; unfiltered axes have a = 0, 1 − a = 1,
-    /// q = 0, for which the update gives z = x exactly (branch-free inner loop).
-    fa: [f64; 3],
-    fb: [f64; 3],
-    fq: [f64; 3],
+    /// Per-axis filter coefficients a, 1 − a, q, the saturation bounds (±∞ with saturation
+    /// off) and the axis mask; unfiltered axes have a = 0, 1 − a = 1, q = 0, for which the
+    /// recursion gives z = x (branch-free inner loop).
+    filter: onepole::Constants,
     /// Stationary filter noise σ_z (0 unfiltered), for the first sample.
     sigma_z: [f64; 3],
     /// White noise enters the model (no filter) or the filter (exact OU): σ on unfiltered
     /// axes and 0 on filtered ones.
     white: [f64; 3],
-    /// Saturation bounds (±∞ with saturation off).
-    lo: [f64; 3],
-    hi: [f64; 3],
-    mask: [f64; 3],
     /// With the general form and a force that never changes
     /// ([`Scenario::constant_specific_force_mps2`]), the force's part of each axis's sum
     /// ([`general_force_part`]), computed once; `None` otherwise.
@@ -536,14 +533,16 @@ impl BlockConstants {
             t0,
             fixed_dt,
             dt: 1.0 / config.rate_hz,
-            fa: pick(&|f| f.a, 0.0),
-            fb: pick(&|f| 1.0 - f.a, 1.0),
-            fq: pick(&|f| f.q, 0.0),
+            filter: onepole::Constants::new(
+                pick(&|f| f.a, 0.0),
+                pick(&|f| 1.0 - f.a, 1.0),
+                pick(&|f| f.q, 0.0),
+                lo,
+                hi,
+                (*mask).into(),
+            ),
             sigma_z: pick(&|f| f.sigma(), 0.0),
             white,
-            lo,
-            hi,
-            mask: (*mask).into(),
             force_part,
         }
     }
@@ -805,44 +804,24 @@ impl FullChain {
     }
 
     /// Step 3 of a block: the one-pole filter recursion z ← a·z + (1 − a)·x + q·ε (z = x on
-    /// unfiltered axes), saturation by [`clamp_fast`] and the axis mask, into `block`.
-    // Indexed loops on purpose: several parallel per-axis arrays, indexed by axis.
-    #[allow(clippy::needless_range_loop)]
-    fn block_output(
-        &mut self,
-        k: &BlockConstants,
-        b: &BlockIo<'_>,
-        z: &mut [f64; 3],
-        block: &mut [Sample],
-    ) {
-        let (fa, fb, fq, lo, hi, mask) = (k.fa, k.fb, k.fq, k.lo, k.hi, k.mask);
+    /// unfiltered axes; four samples at a time, [`onepole`]), saturation by [`clamp_fast`]
+    /// and the axis mask, into `block`.
+    fn block_output(&mut self, k: &BlockConstants, b: &BlockIo<'_>, block: &mut [Sample]) {
+        let c = &k.filter;
         let m = block.len();
-        let (x0, x1, x2) = (&b.sx[0][..m], &b.sx[1][..m], &b.sx[2][..m]);
-        let (e0, e1, e2) = (&b.eps[0][..m], &b.eps[1][..m], &b.eps[2][..m]);
+        let x = [0, 1, 2].map(|i| &b.sx[i][..m]);
+        let e = [0, 1, 2].map(|i| &b.eps[i][..m]);
         let mut k0 = 0;
         if !self.started && !block.is_empty() {
             // First sample: the filter starts stationary, z₀ = x₀ + σ_z·ε₀.
-            let (x, e) = ([x0[0], x1[0], x2[0]], [e0[0], e1[0], e2[0]]);
-            for i in 0..3 {
-                z[i] = x[i] + k.sigma_z[i] * e[i];
-            }
-            block[0] = [0, 1, 2].map(|i| clamp_fast(z[i], lo[i], hi[i]) * mask[i]);
+            let z = [0, 1, 2].map(|i| x[i][0] + k.sigma_z[i] * e[i][0]);
+            block[0] = [0, 1, 2].map(|i| clamp_fast(z[i], c.lo[i], c.hi[i]) * c.mask[i]);
+            self.run = onepole::State::started(z);
             self.started = true;
             k0 = 1;
         }
-        // Every slice is `m` long, so indexing by j < m needs no bounds checks.
-        for j in k0..m {
-            let (x, e) = ([x0[j], x1[j], x2[j]], [e0[j], e1[j], e2[j]]);
-            let slot = &mut block[j];
-            for i in 0..3 {
-                z[i] = fa[i] * z[i] + fb[i] * x[i] + fq[i] * e[i];
-            }
-            // A plain loop, not an array `map`: the map was not always inlined (its call
-            // cost a fifth of the chain in some builds).
-            for i in 0..3 {
-                slot[i] = clamp_fast(z[i], lo[i], hi[i]) * mask[i];
-            }
-        }
+        let (x, e) = (x.map(|v| &v[k0..]), e.map(|v| &v[k0..]));
+        onepole::run(c, &mut self.run, x, e, &mut block[k0..]);
     }
 
     /// The lowpass axes' filters stepped over the block's first `m` model outputs, in place.
@@ -898,6 +877,7 @@ impl FullChain {
             lowpass,
             lowpass_eps: Default::default(),
             started: false,
+            run: onepole::State::default(),
             temperature: Temperature::Constant(part.reference_temperature_c),
             turn_on,
             bias_tempco: Vector3::from(part.bias_tempco_mps2_per_k),
@@ -1033,7 +1013,7 @@ pub enum AheadWork {
 pub(crate) const BLOCK: usize = 256;
 // A drawing thread's chunks hold whole blocks, so a block is copied only when the caller's
 // buffers are not whole blocks.
-const _: () = assert!(crate::signal::draws::AHEAD_CHUNK % BLOCK == 0);
+const _: () = assert!(crate::signal::draws::AHEAD_CHUNK.is_multiple_of(BLOCK));
 
 /// Running mean and standard deviation (Welford), per axis.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]

@@ -513,6 +513,7 @@ mod tests {
                 scale = scale.max(z.abs()).max(u.abs());
             }
             let bound = 16.0 * f64::EPSILON * scale / (1.0 - c.a[i]);
+            println!("axis {i}: largest difference {worst:.3e}, bound {bound:.3e}");
             assert!(worst <= bound, "axis {i}: {worst:e} > {bound:e}");
             if c.a[i] == 0.0 {
                 // Unfiltered: z = u exactly.

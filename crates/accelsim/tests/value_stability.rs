@@ -47,10 +47,15 @@ const PINNED_NORMALS: [u64; 5] = [
 const PINNED_STREAM: [u64; 3] = [0x1ccc2b673cd67c94, 0xb1e9ccb9899686ed, 0x9200c507d069cf15];
 
 fn seeded_run(chunk: usize) -> Vec<Sample> {
-    seeded_run_with(chunk, Default::default(), 5)
+    seeded_run_with(chunk, Default::default(), 100.0, 5)
 }
 
-fn seeded_run_with(chunk: usize, chain: accelsim::signal::sim::Chain, n: usize) -> Vec<Sample> {
+fn seeded_run_with(
+    chunk: usize,
+    chain: accelsim::signal::sim::Chain,
+    rate_hz: f64,
+    n: usize,
+) -> Vec<Sample> {
     let spec = accelsim::spec::catalog::get("ADXL335").unwrap().unwrap();
     let params = derive(&spec, Convention::Datasheet);
     let part = Part::new(
@@ -62,7 +67,7 @@ fn seeded_run_with(chunk: usize, chain: accelsim::signal::sim::Chain, n: usize) 
         },
     );
     let cfg = SimConfig {
-        rate_hz: 100.0,
+        rate_hz,
         duration_s: 1.0,
         seed: 2026,
         part_index: 0,
@@ -158,10 +163,11 @@ fn slow_noise_of_a_seeded_axis_is_pinned() {
     }
 }
 
-/// Samples 0, 1, 7, 8, 9, 15 and 16 (m/s², x y z) of the seeded run of
-/// `first_samples_of_a_seeded_adxl335_run_are_pinned` with every stage of the chain on
-/// (`Chain::full`): the one-pole filter's first sample, the ends of its first two groups of
-/// eight (`signal::onepole`) and the samples beside them; decimal values in comments.
+/// Samples 0, 1, 7, 8, 15, 16 and 39 (m/s², x y z) of the seeded run of
+/// `first_samples_of_a_seeded_adxl335_run_are_pinned` at 1 kHz with every stage of the
+/// chain on (`Chain::full`): the one-pole filter's first sample, the ends of its first
+/// group (samples 1 … 7) and second (8 … 15, `signal::onepole`), the samples beside them and
+/// the last of the fifth group; decimal values in comments.
 const PINNED_FULL_CHAIN: [(usize, [u64; 3]); 7] = [
     (
         0,
@@ -169,35 +175,36 @@ const PINNED_FULL_CHAIN: [(usize, [u64; 3]); 7] = [
     ), // -2.76667130579844, -0.04406225183709898, 7.156005995938961
     (
         1,
-        [0xc005e84913382437, 0xbfaae169e175ff0a, 0x401c8b99c7fc6eac],
-    ), // -2.7384206296451583, -0.05250101926048785, 7.136328816206213
+        [0xc00604c0c857fd28, 0xbfa8e188d9e83132, 0x401ca5bfdd249341],
+    ), // -2.752320828614433, -0.04859569225308959, 7.161864714963316
     (
         7,
-        [0xc0061b46042e20dd, 0xbfa7f27bc03189e2, 0x401c729fd2bca0e1],
-    ), // -2.7633171392991316, -0.04677187653648553, 7.111937802088705
+        [0xc0061f55b9d4b656, 0xbfaa58f419495d3d, 0x401c7afc818b7a1a],
+    ), // -2.7653002279319407, -0.051459911429157824, 7.120103859079359
     (
         8,
-        [0xc0061a4f2d96fa9e, 0xbfa5f3a957711ab4, 0x401c6a06b123d215],
-    ), // -2.7628463327121855, -0.042874614643144154, 7.10354115277416
-    (
-        9,
-        [0xc005f613987ee451, 0xbfaa592b4f163cfe, 0x401c4089cde59c4f],
-    ), // -2.7451545633053134, -0.05146155682006713, 7.06302568162853
+        [0xc006245daf6403ee, 0xbfa85874ad81bcf1, 0x401c752ac3bb2473],
+    ), // -2.767756815185286, -0.047549863986995684, 7.114420946404709
     (
         15,
-        [0xc0060e962ab223ea, 0xbfa96a2a14dd9427, 0x401c72ac24482ea4],
-    ), // -2.7571223579038717, -0.049638094946921556, 7.111984793573047
+        [0xc006088310a1be0a, 0xbfa946715782c236, 0x401c89aaa7115047],
+    ), // -2.7541562365875096, -0.04936556046721245, 7.134440050536859
     (
         16,
-        [0xc00618941cc7a2e7, 0xbf94e55ab6b5f04a, 0x401ca683731bcdb6],
-    ), // -2.762001252024095, -0.020406167413497912, 7.162610815593714
+        [0xc00612aab693b8e6, 0xbf9f9497c8f977fd, 0x401ca9a039077bdc],
+    ), // -2.7591146720725304, -0.03084027446890757, 7.165650263864304
+    (
+        39,
+        [0xc00604768b29727c, 0xbf9e88e2079f0362, 0x401c93aeea9598d8],
+    ), // -2.7521792289756473, -0.029819041934163855, 7.144221940403632
 ];
 
 #[test]
 fn samples_of_a_seeded_full_chain_run_are_pinned() {
-    // As above, with every stage on; read in chunks of 20, 3 and 1.
-    for chunk in [20, 3, 1] {
-        let got = seeded_run_with(chunk, accelsim::signal::sim::Chain::full(), 20);
+    // As above at 1 kHz, with every stage on; read in chunks of 40 (whole groups of eight
+    // after the first), 3 and 1 (every sample through the one-at-a-time code).
+    for chunk in [40, 3, 1] {
+        let got = seeded_run_with(chunk, accelsim::signal::sim::Chain::full(), 1000.0, 40);
         for (i, pin) in PINNED_FULL_CHAIN {
             let s = got[i];
             assert_eq!(

@@ -651,7 +651,8 @@ pub struct Filter {
     pub a: f64,
     /// √(1 − a²)·σ_z: the noise gain per standard normal draw.
     pub q: f64,
-    /// State z, m/s².
+    /// State z, m/s² (0 from [`Filter::new`]; the simulator keeps its running state
+    /// itself, eight samples at a time).
     pub z: f64,
 }
 

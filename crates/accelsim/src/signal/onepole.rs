@@ -15,13 +15,15 @@
 //! 4. z_k = a^{k+1}·z + P_k (a² = a·a, a³ = a²·a, a⁴ = a²·a², a^{4+i} = a⁴·a^i).
 //!
 //! This is the recursion unrolled (P_k = Σ_{i ≤ k} a^{k−i}·u_i), rounded differently: the
-//! values agree with one-at-a-time stepping to a few units in the last place, and the chain
-//! of dependent operations between groups is one multiplication and one addition per eight
-//! samples. The terms with a zero coefficient are added on every path (x + 0·y = x for
-//! finite x and y, whatever the signs), and every path — AVX-512, AVX2, the scalar code —
-//! does the same operations on the same operands in the same order, so the bits depend
-//! neither on the path nor on how a run is cut into calls (a group cut by the end of a call
-//! is finished by the next, from the state kept here).
+//! values differ from one-at-a-time stepping by rounding only, typically a few units in the
+//! last place (a test bounds the difference by 16·ε·M/(1 − a), M the largest |z| or |u|).
+//! The chain of dependent operations between groups is one multiplication, one addition
+//! and one lane broadcast per eight samples. The terms with a zero coefficient are added
+//! on every path (x + 0·y = x for finite x and y, up to the sign of a zero x), and every
+//! path — AVX-512, AVX2, the scalar code — does the same operations on the same operands in
+//! the same order, so the bits depend neither on the path nor on how a run is cut into
+//! calls (a group cut by the end of a call is finished by the next, from the state kept
+//! here).
 
 use crate::signal::chain::clamp_fast;
 
@@ -93,8 +95,6 @@ pub(crate) struct State {
     r: usize,
     /// The current group's length: G − 1 for the first (samples 1 … 7), then G.
     len: usize,
-    /// The latest output z (before saturation), per axis.
-    pub last: [f64; 3],
 }
 
 impl State {
@@ -105,7 +105,6 @@ impl State {
             u: [[0.0; G]; 3],
             r: 0,
             len: G - 1,
-            last: z,
         }
     }
 }
@@ -153,9 +152,6 @@ pub(crate) fn run(
     let whole = (m - j) / G * G;
     let (xs, es) = (x.map(|v| &v[j..j + whole]), e.map(|v| &v[j..j + whole]));
     groups(c, &mut st.z0, xs, es, &mut out[j..j + whole]);
-    if whole > 0 {
-        st.last = st.z0;
-    }
     j += whole;
     while j < m {
         one(c, st, x, e, j, &mut out[j]);
@@ -174,7 +170,6 @@ fn one(c: &Constants, st: &mut State, x: [&[f64]; 3], e: [&[f64]; 3], j: usize, 
         if done {
             st.z0[i] = z;
         }
-        st.last[i] = z;
         slot[i] = c.finish(z, i);
     }
     if done {
@@ -242,13 +237,15 @@ unsafe fn groups_avx2(
     assert!(n.is_multiple_of(G) && (0..3).all(|i| x[i].len() >= n && e[i].len() >= n));
     // SAFETY (every load and store below): j + 8 ≤ n, and every slice is at least n long;
     // `out`'s n samples are 3n contiguous values.
-    let ld = |p: &[f64]| unsafe { _mm256_loadu_pd(p.as_ptr()) };
+    let ld = |p: &[f64; 4]| unsafe { _mm256_loadu_pd(p.as_ptr()) };
+    let quarter =
+        |p: &[f64; G], k: usize| -> [f64; 4] { p[k..k + 4].try_into().expect("4 values") };
     let set = |v: f64| _mm256_set1_pd(v);
     let c1 = c.a.map(|a| _mm256_setr_pd(0.0, a, a, a));
     let c2 = c.pow.map(|p| _mm256_setr_pd(0.0, 0.0, p[1], p[1]));
     let (b, q) = (c.b.map(set), c.q.map(set));
-    let pow_lo = [ld(&c.pow[0][..4]), ld(&c.pow[1][..4]), ld(&c.pow[2][..4])];
-    let pow_hi = [ld(&c.pow[0][4..]), ld(&c.pow[1][4..]), ld(&c.pow[2][4..])];
+    let pow_lo = c.pow.map(|p| ld(&quarter(&p, 0)));
+    let pow_hi = c.pow.map(|p| ld(&quarter(&p, 4)));
     let (lo, hi, mask) = (c.lo.map(set), c.hi.map(set), c.mask.map(set));
     let mut z = z0.map(set);
     let flat = out.as_flattened_mut().as_mut_ptr();
@@ -266,6 +263,7 @@ unsafe fn groups_avx2(
     for j in (0..n).step_by(G) {
         let mut o = [[_mm256_setzero_pd(); 3]; 2];
         for i in 0..3 {
+            // k is 0 or 4: j + k + 4 ≤ n.
             let input = |k: usize| unsafe {
                 let xv = _mm256_loadu_pd(x[i].as_ptr().add(j + k));
                 let ev = _mm256_loadu_pd(e[i].as_ptr().add(j + k));
@@ -469,7 +467,14 @@ mod tests {
 
     #[test]
     fn every_path_gives_the_same_bits() {
-        let c = constants();
+        let mut masked = constants();
+        masked.mask = [1.0, 0.0, 1.0];
+        for c in [constants(), masked] {
+            same_bits_on_every_path(&c);
+        }
+    }
+
+    fn same_bits_on_every_path(c: &Constants) {
         let (x, e) = inputs(4096, 2);
         let xs = [0, 1, 2].map(|i| &x[i][..]);
         let es = [0, 1, 2].map(|i| &e[i][..]);
@@ -479,30 +484,50 @@ mod tests {
             f(&mut z, &mut out);
             (z.map(f64::to_bits), bits(&out))
         };
-        let scalar = path(&|z, out| groups_scalar(&c, z, xs, es, out));
+        let scalar = path(&|z, out| groups_scalar(c, z, xs, es, out));
         if wide::has_avx2() {
             // SAFETY: the CPU has AVX2.
-            let avx2 = path(&|z, out| unsafe { groups_avx2(&c, z, xs, es, out) });
+            let avx2 = path(&|z, out| unsafe { groups_avx2(c, z, xs, es, out) });
             assert!(avx2 == scalar, "AVX2 against the scalar code");
         }
         if wide::has_avx512() {
             // SAFETY: the CPU has AVX-512F and VL.
-            let avx512 = path(&|z, out| unsafe { groups_avx512(&c, z, xs, es, out) });
+            let avx512 = path(&|z, out| unsafe { groups_avx512(c, z, xs, es, out) });
             assert!(avx512 == scalar, "AVX-512 against the scalar code");
         }
     }
 
-    /// Against z ← a·z + u one sample at a time: the two differ only by rounding. Each
-    /// output of either is a sum of terms a^i·u_j and a^k·z each formed with at most four
-    /// roundings, and the recursion's own rounding errors decay by a per step, so the
-    /// difference is at most a few units of ε·M/(1 − a), M the largest |z| or |u|: 16 is a
-    /// bound with room (an error in the regrouping would be of the size of the terms).
+    /// Against z ← a·z + u one sample at a time: the two differ only by rounding. A group's
+    /// output is a sum of terms a^i·u_j and a^k·z, and no path from an input or from a^k to
+    /// the output goes through more than ten roundings (a⁸ takes three, then u, the three
+    /// prefix steps and the last multiplication and addition); the terms' magnitudes sum to
+    /// at most M/(1 − a), M the largest |z| or |u|. One-at-a-time stepping adds at most three
+    /// roundings a step, decaying by a per step, so again at most 3·ε·M/(1 − a). To first
+    /// order the difference is within 13·ε·M/(1 − a); 16 leaves room for the second order.
+    /// A mistake in the regrouping would be of the size of the terms themselves. Run at
+    /// τ/Δt = 3.2 and 9.7 (the constants) and at τ/Δt = 1000 (a close to 1).
     #[test]
     fn the_groups_agree_with_stepping_one_sample_at_a_time() {
-        let mut c = constants();
+        let slow = {
+            let a = [(-1.0f64 / 1000.0).exp(), 0.0, 0.0];
+            Constants::new(
+                a,
+                a.map(|a| 1.0 - a),
+                [0.05, 0.0, 0.0],
+                [0.0; 3],
+                [0.0; 3],
+                [1.0; 3],
+            )
+        };
+        for mut c in [constants(), slow] {
+            agree(&mut c);
+        }
+    }
+
+    fn agree(c: &mut Constants) {
         (c.lo, c.hi) = ([f64::NEG_INFINITY; 3], [f64::INFINITY; 3]);
         let (x, e) = inputs(20_000, 3);
-        let out = filtered(&c, &x, &e, &[20_000]);
+        let out = filtered(c, &x, &e, &[20_000]);
         for i in 0..3 {
             let mut z = [0.25, -0.5, 0.0][i];
             let (mut worst, mut scale) = (0.0f64, 0.0f64);
@@ -513,7 +538,10 @@ mod tests {
                 scale = scale.max(z.abs()).max(u.abs());
             }
             let bound = 16.0 * f64::EPSILON * scale / (1.0 - c.a[i]);
-            println!("axis {i}: largest difference {worst:.3e}, bound {bound:.3e}");
+            println!(
+                "a = {:.6}: largest difference {worst:.3e}, bound {bound:.3e}",
+                c.a[i]
+            );
             assert!(worst <= bound, "axis {i}: {worst:e} > {bound:e}");
             if c.a[i] == 0.0 {
                 // Unfiltered: z = u exactly.

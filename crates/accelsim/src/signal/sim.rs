@@ -453,11 +453,6 @@ impl<S: Scenario> Simulator<S> {
             st.block_output(&k, &io, block);
             start += m as u64;
         }
-        for (i, f) in st.filters.iter_mut().enumerate() {
-            if let Some(f) = f {
-                f.z = st.run.last[i];
-            }
-        }
         self.next += n as u64;
         n
     }
@@ -804,7 +799,7 @@ impl FullChain {
     }
 
     /// Step 3 of a block: the one-pole filter recursion z ← a·z + (1 − a)·x + q·ε (z = x on
-    /// unfiltered axes; four samples at a time, [`onepole`]), saturation by [`clamp_fast`]
+    /// unfiltered axes; eight samples at a time, [`onepole`]), saturation by [`clamp_fast`]
     /// and the axis mask, into `block`.
     fn block_output(&mut self, k: &BlockConstants, b: &BlockIo<'_>, block: &mut [Sample]) {
         let c = &k.filter;

@@ -196,6 +196,17 @@ fn groups(c: &Constants, z0: &mut [f64; 3], x: [&[f64]; 3], e: [&[f64]; 3], out:
     groups_scalar(c, z0, x, e, out)
 }
 
+/// Three axes' values, one slice per axis.
+type Axes<'a> = [&'a [f64]; 3];
+
+/// The number of samples of `out`, checked to be whole groups with every axis's `x` and
+/// `e` at least as long (what the vector paths' loads and stores rely on).
+fn whole_groups(out: &[Sample], x: Axes, e: Axes) -> usize {
+    let n = out.len();
+    assert!(n.is_multiple_of(G) && (0..3).all(|i| x[i].len() >= n && e[i].len() >= n));
+    n
+}
+
 /// [`groups`] one value at a time.
 fn groups_scalar(
     c: &Constants,
@@ -225,16 +236,9 @@ fn groups_scalar(
 /// instructions return on a tie or a NaN.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn groups_avx2(
-    c: &Constants,
-    z0: &mut [f64; 3],
-    x: [&[f64]; 3],
-    e: [&[f64]; 3],
-    out: &mut [Sample],
-) {
+unsafe fn groups_avx2(c: &Constants, z0: &mut [f64; 3], x: Axes, e: Axes, out: &mut [Sample]) {
     use std::arch::x86_64::*;
-    let n = out.len();
-    assert!(n.is_multiple_of(G) && (0..3).all(|i| x[i].len() >= n && e[i].len() >= n));
+    let n = whole_groups(out, x, e);
     // SAFETY (every load and store below): j + 8 ≤ n, and every slice is at least n long;
     // `out`'s n samples are 3n contiguous values.
     let ld = |p: &[f64; 4]| unsafe { _mm256_loadu_pd(p.as_ptr()) };
@@ -306,16 +310,9 @@ unsafe fn groups_avx2(
 /// as [`groups_scalar`].
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,avx512f,avx512vl")]
-unsafe fn groups_avx512(
-    c: &Constants,
-    z0: &mut [f64; 3],
-    x: [&[f64]; 3],
-    e: [&[f64]; 3],
-    out: &mut [Sample],
-) {
+unsafe fn groups_avx512(c: &Constants, z0: &mut [f64; 3], x: Axes, e: Axes, out: &mut [Sample]) {
     use std::arch::x86_64::*;
-    let n = out.len();
-    assert!(n.is_multiple_of(G) && (0..3).all(|i| x[i].len() >= n && e[i].len() >= n));
+    let n = whole_groups(out, x, e);
     // SAFETY (every load and store below): as in `groups_avx2`.
     let set = |v: f64| _mm512_set1_pd(v);
     let idx = |k: [i64; 8]| _mm512_setr_epi64(k[0], k[1], k[2], k[3], k[4], k[5], k[6], k[7]);

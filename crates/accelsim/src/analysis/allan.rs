@@ -2235,6 +2235,28 @@ mod tests {
         var / (mf * mf) * (within - across)
     }
 
+    /// The default ADXL335 z output at 1 kHz, white noise of 300 µg/√Hz through its 3.2 ms
+    /// RC filter, over `samples` samples: its exact Allan deviations at m = 2⁰ … 2^{octaves−1}
+    /// (as `fit_noise_samples` takes them, with each τ's count of terms), and the white
+    /// noise density the record's own level gives (ν of its sampled output).
+    fn adxl335_exact(samples: usize, octaves: u32) -> (Vec<(usize, f64, f64, usize)>, f64) {
+        let g = 9.80665;
+        let (nu, t_f, fs): (f64, f64, f64) = (300e-6 * g, 3.2e-3, 1000.0);
+        let phi = (-1.0 / (fs * t_f)).exp();
+        // The stationary variance of the filter's output, σ_z² = ν²/(4T_f) (chain module).
+        let var = nu * nu / (4.0 * t_f);
+        let h = 1.0 / (fs * t_f);
+        let recorded = nu * (h / 2.0 * (1.0 + phi) / (1.0 - phi)).sqrt();
+        let exact = (0..octaves)
+            .map(|k| {
+                let m = 1usize << k;
+                let a = ar1_avar(var, phi, m);
+                (m, m as f64 / fs, a.sqrt(), samples - 2 * m + 1)
+            })
+            .collect();
+        (exact, recorded)
+    }
+
     #[test]
     fn at_1e8_samples_the_range_leaves_out_what_the_filter_shapes() {
         // The ADXL335 z output of the dip test below, 10⁸ samples at 1 kHz, on its exact
@@ -2243,20 +2265,8 @@ mod tests {
         // τ = 32 ms a few hundredths. The range test, whose spread adds the prediction's to
         // the point's, must leave out τ ≤ 8 ms; it keeps 16 ms (docs/BENCHMARKS.md, seventh
         // part, prints ν's bias from that: about one stated 1σ at this length).
-        let g = 9.80665;
-        let (nu, t_f, fs, samples): (f64, f64, f64, usize) =
-            (300e-6 * g, 3.2e-3, 1000.0, 100_000_000);
-        let phi = (-1.0 / (fs * t_f)).exp();
-        let var = nu * nu / (4.0 * t_f);
-        let h = 1.0 / (fs * t_f);
-        let recorded = nu * (h / 2.0 * (1.0 + phi) / (1.0 - phi)).sqrt();
-        let exact: Vec<(usize, f64, f64, usize)> = (0..26)
-            .map(|k| {
-                let m = 1usize << k;
-                let a = ar1_avar(var, phi, m);
-                (m, m as f64 / fs, a.sqrt(), samples - 2 * m + 1)
-            })
-            .collect();
+        let (fs, samples) = (1000.0, 100_000_000);
+        let (exact, recorded) = adxl335_exact(samples, 26);
         let options = FitOptions {
             replicates: 0,
             ..FitOptions::default()
@@ -2293,22 +2303,8 @@ mod tests {
         // long τ. The cut must stay where it was and ν within 1 % (its stated 1σ is 0.6 %).
         // Before the prediction's own variance entered the cut's test, the cut left out all
         // but the five longest τ and ν came out 36 % low.
-        let g = 9.80665;
-        let (nu, t_f, fs, samples): (f64, f64, f64, usize) = (300e-6 * g, 3.2e-3, 1000.0, 600_000);
-        let phi = (-1.0 / (fs * t_f)).exp();
-        // The stationary variance of the filter's output, σ_z² = ν²/(4T_f) (chain module).
-        let var = nu * nu / (4.0 * t_f);
-        let recorded = {
-            let h = 1.0 / (fs * t_f);
-            nu * (h / 2.0 * (1.0 + phi) / (1.0 - phi)).sqrt()
-        };
-        let exact: Vec<(usize, f64, f64, usize)> = (0..19)
-            .map(|k| {
-                let m = 1usize << k;
-                let a = ar1_avar(var, phi, m);
-                (m, m as f64 / fs, a.sqrt(), samples - 2 * m + 1)
-            })
-            .collect();
+        let (fs, samples) = (1000.0, 600_000);
+        let (exact, recorded) = adxl335_exact(samples, 19);
         let options = FitOptions {
             replicates: 0,
             ..FitOptions::default()

@@ -390,8 +390,8 @@ impl<S: Scenario> Simulator<S> {
     /// random draws and slow noise of the block first ([`RandomSource::draw_views`]), its
     /// temperature and true specific force ([`FullChain::block_conditions`]), then the model
     /// output per axis in a tight scalar loop over the block ([`FullChain::block_model`]),
-    /// then the filter recursion, saturation and mask ([`FullChain::block_output`]: the
-    /// three axes' chains side by side, so their latencies overlap). With a drawing thread,
+    /// then the filter recursion, saturation and mask ([`FullChain::block_output`]: eight
+    /// samples at a time, [`onepole`], groups counted from the run's start). With a drawing thread,
     /// the block's first steps are the thread's, and the rest works on them where the
     /// thread wrote them ([`BlockIo`]: in its chunk, not copied out; slow noise that is
     /// zero throughout is not in the chunk, and the model writes into the block's own

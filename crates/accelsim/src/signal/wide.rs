@@ -5,15 +5,28 @@
 //! AVX2 only — not FMA — and Rust never fuses or reorders floating-point operations on its
 //! own, so every operation is the same IEEE 754 operation on the same operands: **the bits
 //! do not depend on the path** (the tests compare the two paths where the CPU has both).
-//! [`avx512`] tells the one loop that also has an AVX-512 build (the white normals' step)
-//! where to take it.
+//! [`avx512`] tells the loops that also have an AVX-512 build (the white normals' step,
+//! the one-pole filter's groups) where to take it.
 
 /// Whether to take the AVX2 path: the CPU has it (checked once; a load afterwards).
 #[inline(always)]
 pub(crate) fn avx2() -> bool {
+    cpu_has_avx2() && !forced_baseline()
+}
+
+/// Whether to take an AVX-512 path where there is one: the CPU has AVX-512F and VL (checked
+/// once; a load afterwards).
+#[inline(always)]
+pub(crate) fn avx512() -> bool {
+    cpu_has_avx512() && !forced_baseline()
+}
+
+/// Whether this CPU has AVX2.
+#[inline(always)]
+fn cpu_has_avx2() -> bool {
     #[cfg(target_arch = "x86_64")]
     {
-        std::arch::is_x86_feature_detected!("avx2") && !forced_baseline()
+        std::arch::is_x86_feature_detected!("avx2")
     }
     #[cfg(not(target_arch = "x86_64"))]
     {
@@ -21,15 +34,13 @@ pub(crate) fn avx2() -> bool {
     }
 }
 
-/// Whether to take an AVX-512 path where there is one: the CPU has AVX-512F and VL (checked
-/// once; a load afterwards).
+/// Whether this CPU has AVX-512F and VL (an AVX-512 path's features).
 #[inline(always)]
-pub(crate) fn avx512() -> bool {
+fn cpu_has_avx512() -> bool {
     #[cfg(target_arch = "x86_64")]
     {
         std::arch::is_x86_feature_detected!("avx512f")
             && std::arch::is_x86_feature_detected!("avx512vl")
-            && !forced_baseline()
     }
     #[cfg(not(target_arch = "x86_64"))]
     {
@@ -92,26 +103,11 @@ fn forced_baseline() -> bool {
 /// Whether this CPU has AVX-512F and VL (an AVX-512 path's features).
 #[cfg(test)]
 pub(crate) fn has_avx512() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    {
-        std::arch::is_x86_feature_detected!("avx512f")
-            && std::arch::is_x86_feature_detected!("avx512vl")
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        false
-    }
+    cpu_has_avx512()
 }
 
 /// Whether this CPU takes the AVX2 path.
 #[cfg(test)]
 pub(crate) fn has_avx2() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    {
-        std::arch::is_x86_feature_detected!("avx2")
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        false
-    }
+    cpu_has_avx2()
 }

@@ -408,13 +408,18 @@ impl OutputStage {
     /// Converts every sample of `samples` in place, the same values as
     /// [`OutputStage::convert`] per value (bit for bit), with the stage's `match` taken once
     /// per call rather than once per value, four samples at a time; where the CPU has AVX2,
-    /// ADC counts within the swing by an AVX2 kernel written out and the rest by the same
-    /// code as built compiled for AVX2 (the same operations, the same bits).
+    /// ADC counts within the swing by an AVX2 kernel written out (eight samples at a time
+    /// by an AVX-512 one where the CPU has AVX-512) and the rest by the same code as built
+    /// compiled for AVX2 (the same operations, the same bits).
     pub fn convert_block(&self, samples: &mut [[f64; 3]]) {
         #[cfg(target_arch = "x86_64")]
         if crate::signal::wide::avx2() {
-            // SAFETY (both calls): the CPU has AVX2 (`wide::avx2`).
+            // SAFETY (every call): the CPU has AVX2 (`wide::avx2`), and AVX-512F and VL
+            // where `wide::avx512` says so.
             if let Some(c) = self.counts_in_range() {
+                if crate::signal::wide::avx512() {
+                    return unsafe { counts_avx512(&c, samples) };
+                }
                 return unsafe { counts_avx2(&c, samples) };
             }
             return unsafe { self.convert_block_avx2(samples) };
@@ -566,6 +571,53 @@ unsafe fn counts_avx2(c: &CountsInRange, samples: &mut [[f64; 3]]) {
             *v = c.value(*v, i);
         }
     }
+}
+
+/// [`counts_avx2`] eight samples (three vectors of eight values) at a time in AVX-512
+/// registers, the rest of `samples` by [`counts_avx2`]: the same operations on the same
+/// operands in the same order, so the same bits (the tie's 1 is added as 1 or +0, as
+/// there).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,avx512f,avx512vl")]
+unsafe fn counts_avx512(c: &CountsInRange, samples: &mut [[f64; 3]]) {
+    use std::arch::x86_64::*;
+    // Position j of eight samples' 24 values is axis j mod 3, as in `by_position`.
+    let by24 = |v: &[f64; 12]| -> [__m512d; 3] {
+        let w: [f64; 24] = std::array::from_fn(|j| v[j % 3]);
+        // SAFETY: w[8q .. 8q + 8] are eight values.
+        [0, 1, 2].map(|q| unsafe { _mm512_loadu_pd(w.as_ptr().add(8 * q)) })
+    };
+    let (zero, sens) = (by24(&c.zero), by24(&c.sens));
+    let (lo, hi) = (_mm512_set1_pd(c.lo), _mm512_set1_pd(c.hi));
+    let (cpv, max, nil) = (
+        _mm512_set1_pd(c.cpv),
+        _mm512_set1_pd(c.max),
+        _mm512_setzero_pd(),
+    );
+    let (two52, half, one) = (
+        _mm512_set1_pd(4_503_599_627_370_496.0),
+        _mm512_set1_pd(0.5),
+        _mm512_set1_pd(1.0),
+    );
+    let mut groups = samples.chunks_exact_mut(8);
+    for g in &mut groups {
+        let flat: &mut [f64; 24] = g.as_flattened_mut().try_into().expect("8 × 3 values");
+        for q in 0..3 {
+            // SAFETY: flat[8q .. 8q + 8] are eight values of the group.
+            let v = unsafe { _mm512_loadu_pd(flat.as_ptr().add(8 * q)) };
+            let u = _mm512_add_pd(zero[q], _mm512_mul_pd(sens[q], v));
+            let u = _mm512_min_pd(hi, _mm512_max_pd(lo, u));
+            let x = _mm512_mul_pd(u, cpv);
+            let r = _mm512_sub_pd(_mm512_add_pd(x, two52), two52);
+            let tie = _mm512_cmp_pd_mask::<_CMP_EQ_OQ>(_mm512_sub_pd(x, r), half);
+            let r = _mm512_add_pd(r, _mm512_maskz_mov_pd(tie, one));
+            let out = _mm512_min_pd(max, _mm512_max_pd(nil, r));
+            // SAFETY: as the load.
+            unsafe { _mm512_storeu_pd(flat.as_mut_ptr().add(8 * q), out) };
+        }
+    }
+    // SAFETY: the CPU has AVX2 (this function's features).
+    unsafe { counts_avx2(c, groups.into_remainder()) }
 }
 
 /// A per-axis constant laid out for [`by_fours`]: position j of four samples' twelve
@@ -847,13 +899,33 @@ mod tests {
                 .iter()
                 .map(|s| [0, 1, 2].map(|i| stage.convert(i, s[i])))
                 .collect();
-            // Both paths: AVX2 where this CPU has it, and the baseline build.
+            // Both paths: AVX2 (or AVX-512) where this CPU has it, and the baseline build.
             let mut baseline = block.clone();
             crate::signal::wide::baseline(|| stage.convert_block(&mut baseline));
+            // And the AVX2 counts kernel alone, where the AVX-512 one takes the counts.
+            #[cfg(target_arch = "x86_64")]
+            let avx2 = stage
+                .counts_in_range()
+                .filter(|_| crate::signal::wide::has_avx2())
+                .map(|c| {
+                    let mut b = block.clone();
+                    // SAFETY: the CPU has AVX2.
+                    unsafe { counts_avx2(&c, &mut b) };
+                    b
+                });
+            #[cfg(not(target_arch = "x86_64"))]
+            let avx2: Option<Vec<[f64; 3]>> = None;
             stage.convert_block(&mut block);
             for ((a, b), c) in block.iter().zip(&want).zip(&baseline) {
                 assert_eq!(a.map(f64::to_bits), b.map(f64::to_bits), "{what}");
                 assert_eq!(c.map(f64::to_bits), b.map(f64::to_bits), "{what}, baseline");
+            }
+            for (a, b) in avx2.iter().flatten().zip(&want) {
+                assert_eq!(
+                    a.map(f64::to_bits),
+                    b.map(f64::to_bits),
+                    "{what}, AVX2 counts"
+                );
             }
         };
         for st in stages {

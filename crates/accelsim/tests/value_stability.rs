@@ -128,15 +128,30 @@ const PINNED_SLOW: [u64; 7] = [
     0xbf5a5c552f26e955, // -0.001608927905734155
     0xbf5b54a53066ead9, // -0.0016681302237048694
     0xbf5add873a82e735, // -0.001639730509892035
-    0xbf431b9c6d75961c, // -0.0005831254774590375
+    0xbf431b9c6d75857c, // -0.000583125477458576
     0xbf4166268c797e4a, // -0.0005309761263098758
-    0xbf51b887f59c41f6, // -0.0010815932968776232
+    0xbf51b887f59c43b5, // -0.0010815932968777202
+];
+
+/// Samples 0, 1, 2, 3, 5, 4095, 4096 and 9999 of the slow noise pinned in
+/// `slow_noise_of_a_seeded_axis_is_pinned` without its averaged Gauss–Markov term: the
+/// fastest term updated every 4 samples, the samples between from the instant's total.
+const PINNED_SLOW_STEP4: [u64; 8] = [
+    0xbf5a44527dfdab65, // -0.0016032033526822362
+    0xbf5ac5b97c21f5ac, // -0.0016340552688512795
+    0xbf5b47207a463ff3, // -0.0016649071850203228
+    0xbf5bc887786a8a39, // -0.001695759101189366
+    0xbf5ca1854996f347, // -0.0017474938998553612
+    0xbf3a5d7232c16b18, // -0.0004022983364443829
+    0xbf39d00b514e9196, // -0.00039387012776106436
+    0xbf56b97a91230c1d, // -0.0013869950239928715
 ];
 
 /// The slow noise of axis 0 of part 0 under seed 2026 at 1 kHz: a 40 µg bias-instability
 /// floor over 1 … 1000 s (eleven Gauss–Markov terms, the fastest updated every 4 samples),
-/// a Gauss–Markov term of 20 µg and 0.02 s (averaged over each sample interval) and a
-/// random walk of 3 µg·√Hz, read in pieces of 4096 and of 7 samples.
+/// a Gauss–Markov term of 20 µg and 0.02 s (averaged over each sample interval, so updated
+/// every sample) and a random walk of 3 µg·√Hz, read in pieces of 4096 and of 7 samples;
+/// then the same without the Gauss–Markov term, whose total moves every 4 samples.
 #[test]
 fn slow_noise_of_a_seeded_axis_is_pinned() {
     let g = 9.80665;
@@ -146,20 +161,34 @@ fn slow_noise_of_a_seeded_axis_is_pinned() {
         gauss_markov: (20e-6 * g, 0.02),
         random_walk_mps2_rthz: 3e-6 * g,
     };
-    let picks = [0, 1, 3, 4, 4095, 4096, 9999];
-    for piece in [4096, 7] {
-        let mut axis = SlowAxis::new(&noise, 2026, 0, 0, 1e-3, 4e-4);
-        let mut out = vec![0.0; 10_000];
-        for p in out.chunks_mut(piece) {
-            axis.fill(p);
+    let step4 = SlowNoise {
+        gauss_markov: (0.0, 0.0),
+        ..noise
+    };
+    let cases: [(&SlowNoise, &[usize], &[u64]); 2] = [
+        (&noise, &[0, 1, 3, 4, 4095, 4096, 9999], &PINNED_SLOW),
+        (
+            &step4,
+            &[0, 1, 2, 3, 5, 4095, 4096, 9999],
+            &PINNED_SLOW_STEP4,
+        ),
+    ];
+    for (noise, picks, pinned) in cases {
+        for piece in [4096, 7] {
+            let mut axis = SlowAxis::new(noise, 2026, 0, 0, 1e-3, 4e-4);
+            let mut out = vec![0.0; 10_000];
+            for p in out.chunks_mut(piece) {
+                axis.fill(p);
+            }
+            let got: Vec<u64> = picks.iter().map(|&i| out[i].to_bits()).collect();
+            assert_eq!(
+                got,
+                pinned,
+                "pieces of {piece}: got {:?} = {:?}",
+                got.iter().map(|b| format!("{b:#018x}")).collect::<Vec<_>>(),
+                picks.iter().map(|&i| out[i]).collect::<Vec<_>>()
+            );
         }
-        let got: Vec<u64> = picks.iter().map(|&i| out[i].to_bits()).collect();
-        assert_eq!(
-            got,
-            PINNED_SLOW,
-            "pieces of {piece}: got {:?}",
-            picks.map(|i| out[i])
-        );
     }
 }
 

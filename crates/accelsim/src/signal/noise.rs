@@ -308,14 +308,19 @@ pub struct SlowAxis {
     terms: Vec<Term>,
     /// Sample index of the current position.
     index: u64,
-    /// Current total and its per-sample slope.
-    total: f64,
+    /// The total at the last update instant (a multiple of the step of
+    /// [`SlowAxis::instants`]) at or before `index`, every change due there applied, and the
+    /// per-sample slope from there on: sample i's value is base + slope·(i − instant).
+    base: f64,
     slope: f64,
     /// Work space of [`SlowAxis::fill`]: per term, the slope changes of its updates in the
     /// piece being filled, in time order.
     deltas: Vec<Vec<f64>>,
     /// Work space: per [`RESYNC`] instant of the piece, each term's (value, slope) there.
     snaps: Vec<(f64, f64)>,
+    /// Work space: per instant of the piece, the change of the slope there
+    /// ([`SlowAxis::gather`]).
+    changes: Vec<f64>,
 }
 
 /// Gauss–Markov terms averaged over each sample interval, simulated together: per term
@@ -402,61 +407,146 @@ fn pow2_floor(x: f64) -> u64 {
     }
 }
 
-/// The next samples of `A` axes in lockstep, from position `p` to `q` of each of `outs`:
-/// each the axis's running total, which then moves by its slope. The axes' chains are
-/// independent, so writing them side by side overlaps their latencies; each axis's values
-/// are those it would get alone.
+/// The next samples of `A` axes in lockstep, from position `p` to `q` of each of `outs`,
+/// `off` samples after the last update instant: each axis's total there plus its slope
+/// times the samples since, v = base + slope·(off + j). Each value is computed from the
+/// instant's total, not from the sample before it, so the samples carry no chain of
+/// additions; each axis's values are those it would get alone.
 // Indexed loops on purpose: parallel per-axis arrays, indexed by axis.
 #[allow(clippy::needless_range_loop)]
 #[inline(always)]
 fn write_run<const A: usize>(
     outs: &mut [&mut [f64]; A],
     (p, q): (usize, usize),
-    slope: &[f64; A],
-    total: &mut [f64; A],
+    off: u64,
+    (base, slope): (&[f64; A], &[f64; A]),
 ) {
-    let w = outs.each_mut().map(|o| &mut o[p..q]);
-    for j in 0..q - p {
-        for a in 0..A {
-            w[a][j] = total[a];
-            total[a] += slope[a];
+    // Signed counts: a signed 64-bit integer converts to f64 in one instruction (an
+    // unsigned one does not without AVX-512); off + j < 2⁶³.
+    let off = off as i64;
+    for a in 0..A {
+        for (j, v) in (off..).zip(outs[a][p..q].iter_mut()) {
+            *v = base[a] + slope[a] * j as f64;
         }
     }
 }
 
-/// A run of lone update instants `N` samples apart on `A` axes in lockstep (see
-/// [`SlowAxis::fill`]): at each, every axis's slope moves by the next of its `deltas`, then
-/// the next `N` samples (fewer at the end of `outs`) are written from `p` on, each the
-/// axis's running total, which then moves by the slope.
+/// The instant step of [`SlowAxis::fill`] on `A` axes in lockstep: at the instant, each
+/// axis's total moves on by `step` times the slope in force (a power of two: one
+/// rounding) and the slope by the instant's change.
 // Indexed loops on purpose: parallel per-axis arrays, indexed by axis.
 #[allow(clippy::needless_range_loop)]
 #[inline(always)]
-fn lone_run<const N: usize, const A: usize>(
+fn instant<const A: usize>(base: &mut [f64; A], slope: &mut [f64; A], change: [f64; A], step: f64) {
+    for a in 0..A {
+        base[a] += slope[a] * step;
+        slope[a] += change[a];
+    }
+}
+
+/// `count` instants `N` samples apart on `A` axes in lockstep, each followed by its `N`
+/// samples, all within `outs` from `p` on: at each, [`instant`] with the next of each axis's
+/// `changes`, then base + slope·j, j = 0 … N − 1 (the j as constants: one vector
+/// multiplication and addition per axis and instant for N = 4).
+// Indexed loops on purpose: parallel per-axis arrays, indexed by axis.
+#[allow(clippy::needless_range_loop)]
+#[inline(always)]
+fn instants_run<const N: usize, const A: usize>(
     outs: &mut [&mut [f64]; A],
-    deltas: [&[f64]; A],
-    (p, slope, total): (&mut usize, &mut [f64; A], &mut [f64; A]),
+    p: usize,
+    changes: [&[f64]; A],
+    (base, slope): (&mut [f64; A], &mut [f64; A]),
 ) {
-    let len = outs[0].len();
-    for k in 0..deltas[0].len() {
+    let count = changes[0].len();
+    let js: [f64; N] = std::array::from_fn(|j| j as f64);
+    // Each axis's samples of the run, their bounds checked once here.
+    let w = outs.each_mut().map(|o| &mut o[p..p + count * N]);
+    for k in 0..count {
+        instant(
+            base,
+            slope,
+            std::array::from_fn(|a| changes[a][k]),
+            N as f64,
+        );
         for a in 0..A {
-            slope[a] += deltas[a][k];
-        }
-        if *p + N <= len {
-            let w: [&mut [f64; N]; A] = outs
-                .each_mut()
-                .map(|o| (&mut o[*p..*p + N]).try_into().expect("N values"));
+            let o: &mut [f64; N] = (&mut w[a][k * N..k * N + N]).try_into().expect("N values");
             for j in 0..N {
-                for a in 0..A {
-                    w[a][j] = total[a];
-                    total[a] += slope[a];
-                }
+                o[j] = base[a] + slope[a] * js[j];
             }
-            *p += N;
-        } else {
-            write_run(outs, (*p, len), slope, total);
-            *p = len;
         }
     }
+}
+
+/// Instants [`instants_run_avx2_4`] takes at a time: its work space, 16 KB, stays in the L1
+/// cache.
+#[cfg(target_arch = "x86_64")]
+const RUN_BATCH: usize = 256;
+
+/// [`instants_run`] for N = 4 and A ≤ 4 written out in AVX2, in two passes over a batch of
+/// instants: the axes' totals and slopes side by side in one vector each (the chain from
+/// one instant to the next is then one vector addition for each), stored per instant;
+/// then each sample quad from the stored total and slope, broadcast from memory (loads,
+/// not shuffles), by one vector multiplication and addition. The same operations on the
+/// same operands, so the same bits.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+// Indexed loops on purpose: parallel per-axis arrays, indexed by axis.
+#[allow(clippy::needless_range_loop)]
+unsafe fn instants_run_avx2_4<const A: usize>(
+    outs: &mut [&mut [f64]; A],
+    p: usize,
+    changes: [&[f64]; A],
+    (base, slope): (&mut [f64; A], &mut [f64; A]),
+) {
+    use std::arch::x86_64::*;
+    const { assert!(A <= 4, "four axes to a vector") };
+    let count = changes[0].len();
+    assert!(changes.iter().all(|c| c.len() == count));
+    let w = outs.each_mut().map(|o| &mut o[p..p + count * 4]);
+    let lanes =
+        |v: &[f64; A]| -> [f64; 4] { std::array::from_fn(|a| if a < A { v[a] } else { 0.0 }) };
+    // SAFETY (the loads and stores of this function): each within its array or slice, as
+    // the comments say.
+    let mut b = unsafe { _mm256_loadu_pd(lanes(base).as_ptr()) };
+    let mut s = unsafe { _mm256_loadu_pd(lanes(slope).as_ptr()) };
+    let (four, js) = (_mm256_set1_pd(4.0), _mm256_set_pd(3.0, 2.0, 1.0, 0.0));
+    // Per instant of the batch: the totals (lanes 0 … 3), then the slopes (4 … 7); each
+    // slot written before it is read (not zeroed first: 16 KB per call).
+    let mut stored = [const { std::mem::MaybeUninit::<[f64; 8]>::uninit() }; RUN_BATCH];
+    for k0 in (0..count).step_by(RUN_BATCH) {
+        let n = RUN_BATCH.min(count - k0);
+        for (k, slot) in stored[..n].iter_mut().enumerate() {
+            let c: [f64; 4] = std::array::from_fn(|a| if a < A { changes[a][k0 + k] } else { 0.0 });
+            b = _mm256_add_pd(b, _mm256_mul_pd(s, four));
+            s = _mm256_add_pd(s, unsafe { _mm256_loadu_pd(c.as_ptr()) });
+            let slot = slot.as_mut_ptr().cast::<f64>();
+            unsafe {
+                _mm256_storeu_pd(slot, b);
+                _mm256_storeu_pd(slot.add(4), s);
+            }
+        }
+        for (k, slot) in stored[..n].iter().enumerate() {
+            let slot = slot.as_ptr().cast::<f64>();
+            for a in 0..A {
+                // slot[a], slot[4 + a]: a < A ≤ 4, written above; w[a][4(k0 + k) .. + 4]
+                // within count·4.
+                unsafe {
+                    let v = _mm256_add_pd(
+                        _mm256_broadcast_sd(&*slot.add(a)),
+                        _mm256_mul_pd(_mm256_broadcast_sd(&*slot.add(4 + a)), js),
+                    );
+                    _mm256_storeu_pd(w[a].as_mut_ptr().add(4 * (k0 + k)), v);
+                }
+            }
+        }
+    }
+    let (mut bo, mut so) = ([0.0; 4], [0.0; 4]);
+    unsafe {
+        _mm256_storeu_pd(bo.as_mut_ptr(), b);
+        _mm256_storeu_pd(so.as_mut_ptr(), s);
+    }
+    *base = std::array::from_fn(|a| bo[a]);
+    *slope = std::array::from_fn(|a| so[a]);
 }
 
 /// The first multiple of `m` (a power of two) after `i`.
@@ -620,10 +710,11 @@ impl SlowAxis {
         let mut s = SlowAxis {
             terms,
             index: 0,
-            total: 0.0,
+            base: 0.0,
             slope: 0.0,
             deltas,
             snaps: Vec::new(),
+            changes: Vec::new(),
         };
         if s.is_active() {
             s.resync();
@@ -634,7 +725,7 @@ impl SlowAxis {
     /// The exact total and slope at sample 0 (every term at its own update instant: the
     /// values are the terms' `at`, the slope the sum of theirs).
     fn resync(&mut self) {
-        self.total = self
+        self.base = self
             .terms
             .iter()
             .map(|t| t.at + t.slope() * (self.index & (t.m - 1)) as f64)
@@ -666,32 +757,70 @@ impl SlowAxis {
         self.index += n as u64;
     }
 
-    /// The step between the instants [`write_piece`] visits and the mask of the lone ones
-    /// among them (`i & lone != 0`: only the first term is due): the shortest update
-    /// interval (at most [`RESYNC`]) and the next one, less 1 (0 when the first is beyond
-    /// RESYNC). Axes with the same pair have their instants and lone runs in common.
-    fn instants(&self) -> (u64, u64) {
-        let m0 = self.terms[0].m;
-        let lone = if m0 <= RESYNC {
-            self.terms.get(1).map_or(RESYNC, |t| t.m.min(RESYNC)) - 1
+    /// The step between the instants [`write_piece`] visits: the shortest update interval,
+    /// at most [`RESYNC`]. Axes with the same step have their instants in common.
+    fn step(&self) -> u64 {
+        self.terms[0].m.min(RESYNC)
+    }
+
+    /// Each instant's slope change in (start, end] (`step` apart), in time order: the sum
+    /// of the recorded changes of the terms due there, in term order. Where the first term
+    /// is due at every instant (its m is the step), the others' changes are added into its
+    /// own; otherwise (its m beyond [`RESYNC`]: every instant is a recomputation, which
+    /// sets the slope) they are summed from 0 in `changes`. Read by [`SlowAxis::changes`].
+    fn gather(&mut self, start: u64, end: u64, step: u64) {
+        let log_step = step.trailing_zeros();
+        let first = start >> log_step;
+        let every = self.terms[0].m == step;
+        if !every {
+            let n = ((end >> log_step) - first) as usize;
+            self.changes.clear();
+            self.changes.resize(n, 0.0);
+        }
+        let (sum, terms, deltas): (&mut Vec<f64>, _, &[Vec<f64>]) = if every {
+            let (head, others) = self.deltas.split_at_mut(1);
+            (&mut head[0], &self.terms[1..], others)
         } else {
-            0
+            (&mut self.changes, &self.terms[..], &self.deltas[..])
         };
-        (m0.min(RESYNC), lone)
+        for (t, deltas) in terms.iter().zip(deltas) {
+            if deltas.is_empty() {
+                continue;
+            }
+            // The term's updates are at the multiples of its m in (start, end]: every
+            // (m / step)-th instant from that of the first.
+            let k0 = ((next_multiple(start, t.m) >> log_step) - first - 1) as usize;
+            let stride = (t.m >> log_step) as usize;
+            for (j, d) in deltas.iter().enumerate() {
+                sum[k0 + j * stride] += d;
+            }
+        }
+    }
+
+    /// The slope changes of the piece's instants, after [`SlowAxis::gather`].
+    fn changes(&self) -> &[f64] {
+        if self.terms[0].m == self.step() {
+            &self.deltas[0]
+        } else {
+            &self.changes
+        }
     }
 
     /// Writes the next `out.len()` values (m/s²).
     ///
-    /// The total moves by its slope every sample; at an update instant i the terms due
-    /// (those whose interval m divides i: with m a power of two and the terms sorted by m,
-    /// a prefix of the list) advance, and the slope changes by each one's change, in term
-    /// order (a due term's value is unchanged at its own instant: the interpolation reaches
-    /// `next`). Every 4096 samples the total and slope are recomputed exactly from
-    /// the terms, so rounding cannot accumulate. The work is done a piece of 4096
-    /// samples at a time, in two passes: each term's updates in the piece (its draws in one
-    /// loop, its own stream), then the samples, applying the recorded changes at each
-    /// instant — the same operations in the same order as one sample at a time, so the
-    /// same bits at any chunk size.
+    /// The instants are the multiples of the step s of the shortest update interval (at
+    /// most 4096 samples). At an instant i the total moves on by s times the slope in force
+    /// (one rounding: s is a power of two), then the terms due (those whose interval m
+    /// divides i: with m a power of two and the terms sorted by m, a prefix of the list)
+    /// advance, and the slope changes by each one's change, in term order (a due term's
+    /// value is unchanged at its own instant: the interpolation reaches `next`). Sample
+    /// i + j, j < s, is then total + slope·j: from the instant's total, not from the sample
+    /// before, so the samples carry no chain of additions. Every 4096 samples the total
+    /// and slope are recomputed exactly from the terms, so rounding cannot accumulate. The
+    /// work is done a piece of 4096 samples at a time, in two passes: each term's updates
+    /// in the piece (its draws in one loop, its own stream), then the samples, applying the
+    /// recorded changes at each instant — the same operations in the same order as one
+    /// sample at a time, so the same bits at any chunk size.
     #[inline]
     pub fn fill(&mut self, out: &mut [f64]) {
         if self.terms.is_empty() {
@@ -706,15 +835,15 @@ impl SlowAxis {
     }
 
     /// [`SlowAxis::fill`] of three axes, `outs[i]` from `axes[i]`: the same values, bit for
-    /// bit. Where the axes' most frequent instants coincide (the same two shortest update
-    /// intervals: the usual case, one noise design on every axis, whatever each axis's
-    /// random-walk interval) and they stand at the same sample, the samples of the three
-    /// are written side by side, so that the three running sums' latencies overlap;
-    /// otherwise each axis is filled in turn.
+    /// bit. Where the axes' instants coincide (the same shortest update interval: the usual
+    /// case, one noise design on every axis, whatever each axis's random-walk interval) and
+    /// they stand at the same sample, the samples of the three are written side by side,
+    /// so that the three axes' chains of instants overlap; otherwise each axis is filled in
+    /// turn.
     pub fn fill_three(axes: &mut [SlowAxis; 3], outs: [&mut [f64]; 3]) {
         let [a0, a1, a2] = axes;
         let same = |a: &SlowAxis, b: &SlowAxis| {
-            a.is_active() && b.is_active() && a.index == b.index && a.instants() == b.instants()
+            a.is_active() && b.is_active() && a.index == b.index && a.step() == b.step()
         };
         let n = outs[0].len();
         let lockstep = same(a0, a1) && same(a0, a2) && outs.iter().all(|o| o.len() == n);
@@ -780,89 +909,92 @@ impl SlowAxis {
     }
 }
 
+/// [`write_piece_as_built`], compiled for AVX2 where the CPU has it (the same operations,
+/// the same bits: four samples of an axis per vector instruction).
+fn write_piece<const A: usize>(axes: [&mut SlowAxis; A], outs: [&mut [f64]; A]) {
+    #[cfg(target_arch = "x86_64")]
+    if crate::signal::wide::avx2() {
+        // SAFETY: the CPU has AVX2 (`wide::avx2`).
+        return unsafe { write_piece_avx2(axes, outs) };
+    }
+    write_piece_as_built(axes, outs)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn write_piece_avx2<const A: usize>(axes: [&mut SlowAxis; A], outs: [&mut [f64]; A]) {
+    write_piece_as_built(axes, outs)
+}
+
 /// Pass 2 of a piece, on `A` axes in lockstep, each after its [`SlowAxis::record`] of the
 /// piece (`outs[a]` its samples; every axis at the same sample, with the same
-/// [`SlowAxis::instants`]): the samples, with the slope changes applied at each
-/// instant. Most instants are the first term's alone (not a multiple of the second term's
-/// m nor of RESYNC): those take one addition per axis.
+/// [`SlowAxis::step`]): each axis's slope changes gathered per instant
+/// ([`SlowAxis::gather`]), then the samples, the instants between two exact
+/// recomputations in one tight loop ([`instants_run`]).
 // Indexed loops on purpose: parallel per-axis arrays, indexed by axis.
 #[allow(clippy::needless_range_loop)]
-fn write_piece<const A: usize>(axes: [&mut SlowAxis; A], mut outs: [&mut [f64]; A]) {
+#[inline(always)]
+fn write_piece_as_built<const A: usize>(mut axes: [&mut SlowAxis; A], mut outs: [&mut [f64]; A]) {
     let start = axes[0].index;
     let len = outs[0].len();
     let end = start + len as u64;
-    let (step, lone) = axes[0].instants();
-    debug_assert!(axes
-        .iter()
-        .all(|a| a.instants() == (step, lone) && a.index == start));
-    // Per axis and term (in term order): m − 1 and the term's recorded changes not yet
-    // applied, a slice that shrinks from the front (no lookup through a vector of vectors
-    // and a count per change).
-    let mut rest: [Vec<(u64, &[f64])>; A] = std::array::from_fn(|a| {
-        axes[a]
-            .terms
-            .iter()
-            .zip(&axes[a].deltas)
-            .map(|(t, d)| (t.m - 1, &d[..]))
-            .collect()
-    });
-    let mut total: [f64; A] = std::array::from_fn(|a| axes[a].total);
+    let step = axes[0].step();
+    debug_assert!(axes.iter().all(|a| a.step() == step && a.index == start));
+    for a in axes.iter_mut() {
+        a.gather(start, end, step);
+    }
+    let mut base: [f64; A] = std::array::from_fn(|a| axes[a].base);
     let mut slope: [f64; A] = std::array::from_fn(|a| axes[a].slope);
-    let step_len = step as usize;
-    // The samples before the first instant.
+    let log_step = step.trailing_zeros();
+    // The samples before the first instant, `start & (step − 1)` after the last.
     let mut i = next_multiple(start, step);
     let mut p = (i.min(end) - start) as usize;
-    write_run(&mut outs, (0, p), &slope, &mut total);
+    write_run(&mut outs, (0, p), start & (step - 1), (&base, &slope));
+    // Instant index k: the instant start − start mod step + (k + 1)·step.
+    let mut k = 0usize;
     let mut resync = 0usize;
     while i <= end {
-        if i & lone != 0 {
-            // A run of lone instants: i, i + step, … before the next multiple of the
-            // second term's m (or RESYNC), and not after the end.
-            let stop = next_multiple(i, lone + 1).min(end + 1);
-            // ⌈(stop − i)/step⌉, step a power of two.
-            let count = ((stop - i + step - 1) >> step.trailing_zeros()) as usize;
-            let d: [&[f64]; A] = std::array::from_fn(|a| {
-                let (now, later) = rest[a][0].1.split_at(count);
-                rest[a][0].1 = later;
-                now
-            });
-            let state = (&mut p, &mut slope, &mut total);
-            // The usual step lengths as straight-line code.
-            match step_len {
-                1 => lone_run::<1, A>(&mut outs, d, state),
-                2 => lone_run::<2, A>(&mut outs, d, state),
-                4 => lone_run::<4, A>(&mut outs, d, state),
-                8 => lone_run::<8, A>(&mut outs, d, state),
+        // The instants before the next multiple of RESYNC, whose samples all lie within
+        // the piece: a tight loop.
+        let next_rs = (i + RESYNC - 1) & !(RESYNC - 1);
+        let stop = next_rs.min((end + 1).saturating_sub(step));
+        if stop > i {
+            let count = ((stop - i + step - 1) >> log_step) as usize;
+            let changes: [&[f64]; A] = std::array::from_fn(|a| &axes[a].changes()[k..k + count]);
+            let state = (&mut base, &mut slope);
+            match step {
+                1 => instants_run::<1, A>(&mut outs, p, changes, state),
+                2 => instants_run::<2, A>(&mut outs, p, changes, state),
+                #[cfg(target_arch = "x86_64")]
+                // SAFETY: the CPU has AVX2 (`wide::avx2`).
+                4 if A <= 4 && crate::signal::wide::avx2() => unsafe {
+                    instants_run_avx2_4(&mut outs, p, changes, state)
+                },
+                4 => instants_run::<4, A>(&mut outs, p, changes, state),
+                8 => instants_run::<8, A>(&mut outs, p, changes, state),
                 _ => {
-                    for k in 0..count {
-                        for a in 0..A {
-                            slope[a] += d[a][k];
-                        }
-                        let q = (p + step_len).min(len);
-                        write_run(&mut outs, (p, q), &slope, &mut total);
-                        p = q;
+                    for c in 0..count {
+                        let change = std::array::from_fn(|a| changes[a][c]);
+                        instant(&mut base, &mut slope, change, step as f64);
+                        let q = p + c * step as usize;
+                        write_run(&mut outs, (q, q + step as usize), 0, (&base, &slope));
                     }
                 }
             }
+            k += count;
+            p += count * step as usize;
             i += count as u64 * step;
             continue;
         }
-        for a in 0..A {
-            for (mask, d) in rest[a].iter_mut() {
-                if i & *mask != 0 {
-                    break;
-                }
-                let (first, later) = d.split_first().expect("a recorded change per update");
-                slope[a] += *first;
-                *d = later;
-            }
-        }
+        // One instant: a multiple of RESYNC, or one whose samples reach the piece's end.
+        let change = std::array::from_fn(|a| axes[a].changes()[k]);
+        instant(&mut base, &mut slope, change, step as f64);
         if i & (RESYNC - 1) == 0 {
             for a in 0..A {
                 let ax = &*axes[a];
                 let n_terms = ax.terms.len();
                 let snaps = &ax.snaps[resync * n_terms..(resync + 1) * n_terms];
-                total[a] = snaps
+                base[a] = snaps
                     .iter()
                     .zip(&ax.terms)
                     .map(|(&(at, sl), t)| at + sl * (i & (t.m - 1)) as f64)
@@ -871,13 +1003,14 @@ fn write_piece<const A: usize>(axes: [&mut SlowAxis; A], mut outs: [&mut [f64]; 
             }
             resync += 1;
         }
-        let q = (p + step_len).min(len);
-        write_run(&mut outs, (p, q), &slope, &mut total);
+        let q = (p + step as usize).min(len);
+        write_run(&mut outs, (p, q), 0, (&base, &slope));
         p = q;
+        k += 1;
         i += step;
     }
     for a in 0..A {
-        axes[a].total = total[a];
+        axes[a].base = base[a];
         axes[a].slope = slope[a];
         axes[a].index = end;
     }
@@ -1068,29 +1201,35 @@ mod tests {
         assert_floor_flat("floor", &y);
     }
 
-    /// The former fill, one update instant at a time (each due term advanced by a call,
-    /// the slope changed as it goes): the reference the batched [`SlowAxis::fill`] must
-    /// match bit for bit.
+    /// The fill's definition, one sample at a time (at each instant the total moved on by
+    /// the step times the slope, each due term advanced by a call, the slope changed by the
+    /// sum of their changes; sample i is the last instant's total plus the slope times the
+    /// samples since): the reference the batched [`SlowAxis::fill`] must match bit for
+    /// bit.
     fn fill_reference(ax: &mut SlowAxis, out: &mut [f64]) {
         let step = ax.terms[0].m.min(RESYNC);
         for v in out {
-            *v = ax.total;
-            ax.total += ax.slope;
+            *v = ax.base + ax.slope * (ax.index & (step - 1)) as f64;
             ax.index += 1;
             let i = ax.index;
             if !i.is_multiple_of(step) {
                 continue;
             }
+            ax.base += ax.slope * step as f64;
+            let mut due = Vec::new();
             for t in &mut ax.terms {
                 if i & (t.m - 1) != 0 {
                     break;
                 }
                 let old = t.slope();
                 t.advance();
-                ax.slope += t.slope() - old;
+                due.push(t.slope() - old);
+            }
+            if let Some((&first, rest)) = due.split_first() {
+                ax.slope += rest.iter().fold(first, |c, d| c + d);
             }
             if i & (RESYNC - 1) == 0 {
-                ax.total = ax
+                ax.base = ax
                     .terms
                     .iter()
                     .map(|t| t.at + t.slope() * (i & (t.m - 1)) as f64)
@@ -1198,17 +1337,29 @@ mod tests {
             let mut reference = fresh.clone();
             let mut want = vec![0.0; TEST_LEN];
             fill_reference(&mut reference, &mut want);
-            for plan in piece_plans() {
+            // Both paths: AVX2 where the CPU has it (the AVX2 kernel of four-sample steps),
+            // and the baseline build.
+            for (plan, baseline) in piece_plans()
+                .into_iter()
+                .flat_map(|p| [(p.clone(), false), (p, true)])
+            {
                 let mut ax = fresh.clone();
                 let mut got = Vec::new();
-                in_pieces(TEST_LEN, &plan, |len| {
-                    let mut buf = vec![0.0; len];
-                    ax.fill(&mut buf);
-                    got.extend(buf);
-                });
+                let mut run = || {
+                    in_pieces(TEST_LEN, &plan, |len| {
+                        let mut buf = vec![0.0; len];
+                        ax.fill(&mut buf);
+                        got.extend(buf);
+                    })
+                };
+                if baseline {
+                    crate::signal::wide::baseline(run);
+                } else {
+                    run();
+                }
                 assert!(
                     same_bits(&want, &got),
-                    "case {c}, pieces {:?}",
+                    "case {c}, pieces {:?}, baseline {baseline}",
                     &plan[..plan.len().min(5)]
                 );
             }
@@ -1243,9 +1394,9 @@ mod tests {
         for (k, (noise, dt, white, lockstep)) in cases.iter().enumerate() {
             let fresh: [SlowAxis; 3] =
                 std::array::from_fn(|i| SlowAxis::new(&noise[i], 7, 2, i, *dt, white[i]));
-            let together = fresh.iter().all(|x| {
-                x.is_active() && fresh[0].is_active() && x.instants() == fresh[0].instants()
-            });
+            let together = fresh
+                .iter()
+                .all(|x| x.is_active() && fresh[0].is_active() && x.step() == fresh[0].step());
             assert_eq!(together, *lockstep, "case {k}");
             if k == 1 {
                 let walk = |x: &SlowAxis| {

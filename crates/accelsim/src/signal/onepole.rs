@@ -228,6 +228,16 @@ fn groups_scalar(
     }
 }
 
+/// `[f(v[0]), f(v[1]), f(v[2])]` written out: the vector kernels' per-axis constants built
+/// in the kernel itself (`array::map` is a function of its own, compiled without the
+/// kernel's features: an out-of-line call per constant and call of the kernel).
+macro_rules! per_axis {
+    ($v:expr, $f:expr) => {{
+        let (v, f) = (&$v, $f);
+        [f(v[0]), f(v[1]), f(v[2])]
+    }};
+}
+
 /// [`groups`] with AVX2: per axis and group two vectors of four inputs, steps 1 and 2 with
 /// a lane permutation each, step 3 with the first half's last value broadcast, z carried as
 /// a vector of four equal values; then the three axes' outputs rearranged into the samples'
@@ -245,13 +255,17 @@ unsafe fn groups_avx2(c: &Constants, z0: &mut [f64; 3], x: Axes, e: Axes, out: &
     let quarter =
         |p: &[f64; G], k: usize| -> [f64; 4] { p[k..k + 4].try_into().expect("4 values") };
     let set = |v: f64| _mm256_set1_pd(v);
-    let c1 = c.a.map(|a| _mm256_setr_pd(0.0, a, a, a));
-    let c2 = c.pow.map(|p| _mm256_setr_pd(0.0, 0.0, p[1], p[1]));
-    let (b, q) = (c.b.map(set), c.q.map(set));
-    let pow_lo = c.pow.map(|p| ld(&quarter(&p, 0)));
-    let pow_hi = c.pow.map(|p| ld(&quarter(&p, 4)));
-    let (lo, hi, mask) = (c.lo.map(set), c.hi.map(set), c.mask.map(set));
-    let mut z = z0.map(set);
+    let c1 = per_axis!(c.a, |a| _mm256_setr_pd(0.0, a, a, a));
+    let c2 = per_axis!(c.pow, |p: [f64; G]| _mm256_setr_pd(0.0, 0.0, p[1], p[1]));
+    let (b, q) = (per_axis!(c.b, set), per_axis!(c.q, set));
+    let pow_lo = per_axis!(c.pow, |p: [f64; G]| ld(&quarter(&p, 0)));
+    let pow_hi = per_axis!(c.pow, |p: [f64; G]| ld(&quarter(&p, 4)));
+    let (lo, hi, mask) = (
+        per_axis!(c.lo, set),
+        per_axis!(c.hi, set),
+        per_axis!(c.mask, set),
+    );
+    let mut z = per_axis!(z0, set);
     let flat = out.as_flattened_mut().as_mut_ptr();
     // Steps 1 and 2 on a half of four inputs.
     let half = |u: __m256d, i: usize| {
@@ -316,16 +330,20 @@ unsafe fn groups_avx512(c: &Constants, z0: &mut [f64; 3], x: Axes, e: Axes, out:
     // SAFETY (every load and store below): as in `groups_avx2`.
     let set = |v: f64| _mm512_set1_pd(v);
     let idx = |k: [i64; 8]| _mm512_setr_epi64(k[0], k[1], k[2], k[3], k[4], k[5], k[6], k[7]);
-    let c1 = c.a.map(|a| _mm512_setr_pd(0.0, a, a, a, 0.0, a, a, a));
-    let c2 = c
-        .pow
-        .map(|p| _mm512_setr_pd(0.0, 0.0, p[1], p[1], 0.0, 0.0, p[1], p[1]));
-    let c3 = c
-        .pow
-        .map(|p| _mm512_setr_pd(0.0, 0.0, 0.0, 0.0, p[0], p[1], p[2], p[3]));
-    let (b, q) = (c.b.map(set), c.q.map(set));
-    let pow = c.pow.map(|p| unsafe { _mm512_loadu_pd(p.as_ptr()) });
-    let (lo, hi, mask) = (c.lo.map(set), c.hi.map(set), c.mask.map(set));
+    let c1 = per_axis!(c.a, |a| _mm512_setr_pd(0.0, a, a, a, 0.0, a, a, a));
+    let c2 = per_axis!(c.pow, |p: [f64; G]| {
+        _mm512_setr_pd(0.0, 0.0, p[1], p[1], 0.0, 0.0, p[1], p[1])
+    });
+    let c3 = per_axis!(c.pow, |p: [f64; G]| {
+        _mm512_setr_pd(0.0, 0.0, 0.0, 0.0, p[0], p[1], p[2], p[3])
+    });
+    let (b, q) = (per_axis!(c.b, set), per_axis!(c.q, set));
+    let pow = per_axis!(c.pow, |p: [f64; G]| unsafe { _mm512_loadu_pd(p.as_ptr()) });
+    let (lo, hi, mask) = (
+        per_axis!(c.lo, set),
+        per_axis!(c.hi, set),
+        per_axis!(c.mask, set),
+    );
     let (t1, t2) = (idx([0, 0, 1, 2, 4, 4, 5, 6]), idx([0, 0, 0, 1, 4, 4, 4, 5]));
     let (t3, t7) = (idx([3; 8]), idx([7; 8]));
     // The samples' values from the axes' vectors X, Y, Z (sources 0 … 7 and 8 … 15 of the
@@ -342,7 +360,7 @@ unsafe fn groups_avx512(c: &Constants, z0: &mut [f64; 3], x: Axes, e: Axes, out:
         idx([13, 0, 6, 14, 0, 7, 15, 0]),
         idx([0, 5, 0, 0, 6, 0, 0, 7]),
     );
-    let mut z = z0.map(set);
+    let mut z = per_axis!(z0, set);
     let flat = out.as_flattened_mut().as_mut_ptr();
     for j in (0..n).step_by(G) {
         let mut o = [_mm512_setzero_pd(); 3];

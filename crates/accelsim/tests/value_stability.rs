@@ -8,7 +8,9 @@
 //! only deliberately, update the pins, and note it in CHANGELOG.md as value-breaking.
 //! (The samples' pins last changed when the white noise moved to four lanes per stream;
 //! the full chain's were added when the one-pole filter's recursion moved to groups of
-//! eight samples, a value-breaking change of its own: CHANGELOG.md.)
+//! eight samples, a value-breaking change of its own; the slow noise's changed, and its
+//! design updated every 4 samples was added, when its samples between two instants came
+//! to be computed from the instant's total: CHANGELOG.md.)
 
 use accelsim::model::equations::ModelForm;
 use accelsim::model::params::SlowNoise;

@@ -584,8 +584,10 @@ unsafe fn counts_avx512(c: &CountsInRange, samples: &mut [[f64; 3]]) {
     // Position j of eight samples' 24 values is axis j mod 3, as in `by_position`.
     let by24 = |v: &[f64; 12]| -> [__m512d; 3] {
         let w: [f64; 24] = std::array::from_fn(|j| v[j % 3]);
-        // SAFETY: w[8q .. 8q + 8] are eight values.
-        [0, 1, 2].map(|q| unsafe { _mm512_loadu_pd(w.as_ptr().add(8 * q)) })
+        // SAFETY: w[8q .. 8q + 8] are eight values. (Written out, not `array::map`: a
+        // function of its own, compiled without this kernel's features.)
+        let ld = |q: usize| unsafe { _mm512_loadu_pd(w.as_ptr().add(8 * q)) };
+        [ld(0), ld(1), ld(2)]
     };
     let (zero, sens) = (by24(&c.zero), by24(&c.sens));
     let (lo, hi) = (_mm512_set1_pd(c.lo), _mm512_set1_pd(c.hi));

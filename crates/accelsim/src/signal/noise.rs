@@ -308,8 +308,8 @@ pub struct SlowAxis {
     terms: Vec<Term>,
     /// Sample index of the current position.
     index: u64,
-    /// The total at the last update instant (a multiple of the step of
-    /// [`SlowAxis::instants`]) at or before `index`, every change due there applied, and the
+    /// The total at the last update instant (a multiple of [`SlowAxis::step`]) at or before
+    /// `index`, every change due there applied, and the
     /// per-sample slope from there on: sample i's value is base + slope·(i − instant).
     base: f64,
     slope: f64,
@@ -318,9 +318,6 @@ pub struct SlowAxis {
     deltas: Vec<Vec<f64>>,
     /// Work space: per [`RESYNC`] instant of the piece, each term's (value, slope) there.
     snaps: Vec<(f64, f64)>,
-    /// Work space: per instant of the piece, the change of the slope there
-    /// ([`SlowAxis::gather`]).
-    changes: Vec<f64>,
 }
 
 /// Gauss–Markov terms averaged over each sample interval, simulated together: per term
@@ -714,7 +711,6 @@ impl SlowAxis {
             slope: 0.0,
             deltas,
             snaps: Vec::new(),
-            changes: Vec::new(),
         };
         if s.is_active() {
             s.resync();
@@ -763,27 +759,21 @@ impl SlowAxis {
         self.terms[0].m.min(RESYNC)
     }
 
-    /// Each instant's slope change in (start, end] (`step` apart), in time order: the sum
-    /// of the recorded changes of the terms due there, in term order. Where the first term
-    /// is due at every instant (its m is the step), the others' changes are added into its
-    /// own; otherwise (its m beyond [`RESYNC`]: every instant is a recomputation, which
-    /// sets the slope) they are summed from 0 in `changes`. Read by [`SlowAxis::changes`].
-    fn gather(&mut self, start: u64, end: u64, step: u64) {
+    /// Each instant's slope change in (start, end] (`step` apart), in time order, in the
+    /// first term's list ([`SlowAxis::changes`]): the sum of the recorded changes of the
+    /// terms due there, in term order, the others' added into the first's. Only where the
+    /// first term is due at every instant (its m is the step); otherwise its m is beyond
+    /// [`RESYNC`], every instant is an exact recomputation, which sets the slope, and no
+    /// change is read.
+    fn gather(&mut self, start: u64, step: u64) {
+        if self.terms[0].m != step {
+            return;
+        }
         let log_step = step.trailing_zeros();
         let first = start >> log_step;
-        let every = self.terms[0].m == step;
-        if !every {
-            let n = ((end >> log_step) - first) as usize;
-            self.changes.clear();
-            self.changes.resize(n, 0.0);
-        }
-        let (sum, terms, deltas): (&mut Vec<f64>, _, &[Vec<f64>]) = if every {
-            let (head, others) = self.deltas.split_at_mut(1);
-            (&mut head[0], &self.terms[1..], others)
-        } else {
-            (&mut self.changes, &self.terms[..], &self.deltas[..])
-        };
-        for (t, deltas) in terms.iter().zip(deltas) {
+        let (head, others) = self.deltas.split_at_mut(1);
+        let sum = &mut head[0];
+        for (t, deltas) in self.terms[1..].iter().zip(others.iter()) {
             if deltas.is_empty() {
                 continue;
             }
@@ -797,13 +787,10 @@ impl SlowAxis {
         }
     }
 
-    /// The slope changes of the piece's instants, after [`SlowAxis::gather`].
+    /// The slope changes of the piece's instants that are not exact recomputations, after
+    /// [`SlowAxis::gather`]: the first term's list.
     fn changes(&self) -> &[f64] {
-        if self.terms[0].m == self.step() {
-            &self.deltas[0]
-        } else {
-            &self.changes
-        }
+        &self.deltas[0]
     }
 
     /// Writes the next `out.len()` values (m/s²).
@@ -941,7 +928,7 @@ fn write_piece_as_built<const A: usize>(mut axes: [&mut SlowAxis; A], mut outs: 
     let step = axes[0].step();
     debug_assert!(axes.iter().all(|a| a.step() == step && a.index == start));
     for a in axes.iter_mut() {
-        a.gather(start, end, step);
+        a.gather(start, step);
     }
     let mut base: [f64; A] = std::array::from_fn(|a| axes[a].base);
     let mut slope: [f64; A] = std::array::from_fn(|a| axes[a].slope);
@@ -986,10 +973,12 @@ fn write_piece_as_built<const A: usize>(mut axes: [&mut SlowAxis; A], mut outs: 
             i += count as u64 * step;
             continue;
         }
-        // One instant: a multiple of RESYNC, or one whose samples reach the piece's end.
-        let change = std::array::from_fn(|a| axes[a].changes()[k]);
-        instant(&mut base, &mut slope, change, step as f64);
-        if i & (RESYNC - 1) == 0 {
+        // One instant: a multiple of RESYNC (the total and slope recomputed exactly), or one
+        // whose samples reach the piece's end.
+        if i & (RESYNC - 1) != 0 {
+            let change = std::array::from_fn(|a| axes[a].changes()[k]);
+            instant(&mut base, &mut slope, change, step as f64);
+        } else {
             for a in 0..A {
                 let ax = &*axes[a];
                 let n_terms = ax.terms.len();

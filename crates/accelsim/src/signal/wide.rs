@@ -6,7 +6,7 @@
 //! own, so every operation is the same IEEE 754 operation on the same operands: **the bits
 //! do not depend on the path** (the tests compare the two paths where the CPU has both).
 //! [`avx512`] tells the loops that also have an AVX-512 build (the white normals' step,
-//! the one-pole filter's groups) where to take it.
+//! the one-pole filter's groups, the ADC counts) where to take it.
 
 /// Whether to take the AVX2 path: the CPU has it (checked once; a load afterwards).
 #[inline(always)]

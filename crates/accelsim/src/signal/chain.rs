@@ -31,7 +31,7 @@ use std::fmt;
 
 use crate::model::decode::Adc;
 use crate::model::params::{AnalogParams, Params};
-use crate::signal::wide::twin;
+use crate::signal::wide::triplet;
 use crate::spec::units::STANDARD_GRAVITY_MPS2;
 
 /// Lowest temperature a profile may hold, °C (absolute zero).
@@ -107,11 +107,11 @@ impl Temperature {
         }
     }
 
-    twin! {
+    triplet! {
         /// Writes T(t) − `t0_c` for t = (`first` + k)·`dt_s`, k = 0 … out.len() − 1: the
         /// values of [`Temperature::at`] (to rounding), with the profile's match taken once
         /// per call.
-        pub fn fill_delta / fill_delta_avx2 / fill_delta_as_built
+        pub fn fill_delta / fill_delta_avx2 / fill_delta_avx512 / fill_delta_as_built
             (&self, first: u64, dt_s: f64, t0_c: f64, out: &mut [f64])
     }
 
@@ -526,10 +526,19 @@ impl CountsInRange {
 }
 
 /// [`CountsInRange::value`] on every value of `samples`, four samples (three vectors of four
-/// values) at a time in AVX2 registers, written out: the same IEEE 754 operations on the same
-/// operands, in the same order, so the same bits. `clamp_fast(x, lo, hi)` is
-/// `min(hi, max(lo, x))` with `x` as the second operand, which is what both instructions
-/// return on a tie or a NaN (as `clamp_fast` does).
+/// values) at a time in AVX2 registers, written out, with the same bits:
+/// - the volts and their clamp are the same IEEE 754 operations on the same operands in the
+///   same order. `clamp_fast(x, lo, hi)` is `min(hi, max(lo, x))` with `x` as the second
+///   operand, which is what both instructions return on a tie or a NaN (as `clamp_fast`
+///   does);
+/// - the rounding of x = u·counts/V is t = trunc(x) (one instruction), plus 1 where x − t ≥ ½.
+///   For 0 < x < 2⁵¹ that is `round_half_away_positive(x)`: t and x − t are exact, and
+///   x rounds half away to t + 1 exactly when its fraction x − t is at least ½;
+/// - the lower clamp at 0 is left out: u ≥ lo and lo·counts/V > 0
+///   ([`OutputStage::counts_in_range`]), so x > 0 and its rounding is ≥ 0, where the clamp
+///   returns it unchanged (a NaN passes through both ways).
+///
+/// Tested against the definition on ties and the doubles beside them.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 unsafe fn counts_avx2(c: &CountsInRange, samples: &mut [[f64; 3]]) {
@@ -538,16 +547,8 @@ unsafe fn counts_avx2(c: &CountsInRange, samples: &mut [[f64; 3]]) {
     let zero = [ld(&c.zero[0..4]), ld(&c.zero[4..8]), ld(&c.zero[8..12])];
     let sens = [ld(&c.sens[0..4]), ld(&c.sens[4..8]), ld(&c.sens[8..12])];
     let (lo, hi) = (_mm256_set1_pd(c.lo), _mm256_set1_pd(c.hi));
-    let (cpv, max, nil) = (
-        _mm256_set1_pd(c.cpv),
-        _mm256_set1_pd(c.max),
-        _mm256_setzero_pd(),
-    );
-    let (two52, half, one) = (
-        _mm256_set1_pd(4_503_599_627_370_496.0),
-        _mm256_set1_pd(0.5),
-        _mm256_set1_pd(1.0),
-    );
+    let (cpv, max) = (_mm256_set1_pd(c.cpv), _mm256_set1_pd(c.max));
+    let (half, one) = (_mm256_set1_pd(0.5), _mm256_set1_pd(1.0));
     let mut groups = samples.chunks_exact_mut(4);
     for g in &mut groups {
         let flat: &mut [f64; 12] = g.as_flattened_mut().try_into().expect("4 × 3 values");
@@ -557,11 +558,11 @@ unsafe fn counts_avx2(c: &CountsInRange, samples: &mut [[f64; 3]]) {
             let u = _mm256_add_pd(zero[q], _mm256_mul_pd(sens[q], v));
             let u = _mm256_min_pd(hi, _mm256_max_pd(lo, u));
             let x = _mm256_mul_pd(u, cpv);
-            // round_half_away_positive: r = (x + 2⁵²) − 2⁵², plus 1 where x − r = 0.5.
-            let r = _mm256_sub_pd(_mm256_add_pd(x, two52), two52);
-            let tie = _mm256_cmp_pd::<_CMP_EQ_OQ>(_mm256_sub_pd(x, r), half);
-            let r = _mm256_add_pd(r, _mm256_and_pd(tie, one));
-            let out = _mm256_min_pd(max, _mm256_max_pd(nil, r));
+            // round_half_away_positive: t = trunc(x), plus 1 where x − t ≥ 0.5.
+            let t = _mm256_round_pd::<{ _MM_FROUND_TO_ZERO | _MM_FROUND_NO_EXC }>(x);
+            let up = _mm256_cmp_pd::<_CMP_GE_OQ>(_mm256_sub_pd(x, t), half);
+            let r = _mm256_add_pd(t, _mm256_and_pd(up, one));
+            let out = _mm256_min_pd(max, r);
             // SAFETY: as the load.
             unsafe { _mm256_storeu_pd(flat.as_mut_ptr().add(4 * q), out) };
         }
@@ -575,8 +576,8 @@ unsafe fn counts_avx2(c: &CountsInRange, samples: &mut [[f64; 3]]) {
 
 /// [`counts_avx2`] eight samples (three vectors of eight values) at a time in AVX-512
 /// registers, the rest of `samples` by [`counts_avx2`]: the same operations on the same
-/// operands in the same order, so the same bits (the tie's 1 is added as 1 or +0, as
-/// there).
+/// operands in the same order, so the same bits (the 1 is added under a mask where
+/// x − t ≥ ½, where [`counts_avx2`] adds 1 or +0, which leaves t ≥ 0 unchanged).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,avx512f,avx512vl")]
 unsafe fn counts_avx512(c: &CountsInRange, samples: &mut [[f64; 3]]) {
@@ -591,16 +592,8 @@ unsafe fn counts_avx512(c: &CountsInRange, samples: &mut [[f64; 3]]) {
     };
     let (zero, sens) = (by24(&c.zero), by24(&c.sens));
     let (lo, hi) = (_mm512_set1_pd(c.lo), _mm512_set1_pd(c.hi));
-    let (cpv, max, nil) = (
-        _mm512_set1_pd(c.cpv),
-        _mm512_set1_pd(c.max),
-        _mm512_setzero_pd(),
-    );
-    let (two52, half, one) = (
-        _mm512_set1_pd(4_503_599_627_370_496.0),
-        _mm512_set1_pd(0.5),
-        _mm512_set1_pd(1.0),
-    );
+    let (cpv, max) = (_mm512_set1_pd(c.cpv), _mm512_set1_pd(c.max));
+    let (half, one) = (_mm512_set1_pd(0.5), _mm512_set1_pd(1.0));
     let mut groups = samples.chunks_exact_mut(8);
     for g in &mut groups {
         let flat: &mut [f64; 24] = g.as_flattened_mut().try_into().expect("8 × 3 values");
@@ -610,10 +603,10 @@ unsafe fn counts_avx512(c: &CountsInRange, samples: &mut [[f64; 3]]) {
             let u = _mm512_add_pd(zero[q], _mm512_mul_pd(sens[q], v));
             let u = _mm512_min_pd(hi, _mm512_max_pd(lo, u));
             let x = _mm512_mul_pd(u, cpv);
-            let r = _mm512_sub_pd(_mm512_add_pd(x, two52), two52);
-            let tie = _mm512_cmp_pd_mask::<_CMP_EQ_OQ>(_mm512_sub_pd(x, r), half);
-            let r = _mm512_add_pd(r, _mm512_maskz_mov_pd(tie, one));
-            let out = _mm512_min_pd(max, _mm512_max_pd(nil, r));
+            let t = _mm512_roundscale_pd::<{ _MM_FROUND_TO_ZERO | _MM_FROUND_NO_EXC }>(x);
+            let up = _mm512_cmp_pd_mask::<_CMP_GE_OQ>(_mm512_sub_pd(x, t), half);
+            let r = _mm512_mask_add_pd(t, up, t, one);
+            let out = _mm512_min_pd(max, r);
             // SAFETY: as the load.
             unsafe { _mm512_storeu_pd(flat.as_mut_ptr().add(8 * q), out) };
         }
@@ -862,6 +855,70 @@ mod tests {
                 x.round().to_bits(),
                 "{x}"
             );
+        }
+    }
+
+    #[test]
+    fn the_counts_kernels_round_ties_and_near_ties_as_the_definition() {
+        // Volts = acceleration (zero 0, sensitivity 1) and one count per volt, so each value
+        // is its own product u·counts/V: ties (n + ½), the doubles either side of them,
+        // the largest double below ½, and values clamped at both ends of the swing and at
+        // the top count.
+        let c = CountsInRange {
+            zero: [0.0; 12],
+            sens: [1.0; 12],
+            lo: 1e-3,
+            hi: 5000.0,
+            cpv: 1.0,
+            max: 4095.0,
+        };
+        let mut xs = vec![
+            0.49999999999999994,
+            0.5,
+            -3.0,
+            0.0,
+            1e-300,
+            4094.5,
+            4095.5,
+            7e3,
+        ];
+        for n in 0..4096 {
+            let t = n as f64 + 0.5;
+            xs.extend([
+                t,
+                t.next_down(),
+                t.next_up(),
+                n as f64,
+                (n as f64).next_up(),
+            ]);
+        }
+        while xs.len() % 24 != 0 {
+            xs.push(2.5);
+        }
+        let samples: Vec<[f64; 3]> = xs.chunks(3).map(|v| [v[0], v[1], v[2]]).collect();
+        let want: Vec<[u64; 3]> = samples
+            .iter()
+            .map(|s| [0, 1, 2].map(|i| c.value(s[i], i).to_bits()))
+            .collect();
+        let bits =
+            |v: &[[f64; 3]]| -> Vec<[u64; 3]> { v.iter().map(|s| s.map(f64::to_bits)).collect() };
+        assert_eq!(c.value(0.49999999999999994, 0), 0.0);
+        assert_eq!(c.value(4094.5, 0), 4095.0);
+        assert_eq!(c.value(2.5, 0), 3.0);
+        #[cfg(target_arch = "x86_64")]
+        {
+            if crate::signal::wide::has_avx2() {
+                let mut v = samples.clone();
+                // SAFETY: the CPU has AVX2.
+                unsafe { counts_avx2(&c, &mut v) };
+                assert!(bits(&v) == want, "AVX2");
+            }
+            if crate::signal::wide::has_avx512() {
+                let mut v = samples.clone();
+                // SAFETY: the CPU has AVX-512F and VL.
+                unsafe { counts_avx512(&c, &mut v) };
+                assert!(bits(&v) == want, "AVX-512");
+            }
         }
     }
 

@@ -29,7 +29,7 @@
 //! a fraction of the cost (`below_curve`).
 //! The AVX2 path (chosen at run time, as by `signal::wide`) takes the first line four lanes
 //! at a time and hands a lane that fails it to the same scalar code as the baseline path,
-//! so the two paths give the same bits. Where the CPU has AVX-512F and VL, the same code is
+//! so the two paths give the same bits. Where the CPU has AVX-512F, VL and DQ, the same code is
 //! compiled for them too (integer operations only change form there), and taken instead.
 //!
 //! This replaced one Xoshiro256++ per stream through `rand_distr::StandardNormal` (the
@@ -312,7 +312,7 @@ impl NormalStream {
         unsafe { self.steps_lanes(out) }
     }
 
-    /// [`NormalStream::steps_lanes`] compiled where the CPU has AVX-512F and VL as well:
+    /// [`NormalStream::steps_lanes`] compiled where the CPU has AVX-512F, VL and DQ as well:
     /// the same AVX2 operations, on the same operands, which the compiler may lower to
     /// AVX-512's forms (a 64-bit rotation is one instruction there, three in AVX2). The
     /// integer results and so the bits are the same.

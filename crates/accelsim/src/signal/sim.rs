@@ -25,7 +25,7 @@ use crate::signal::lowpass::LowPass;
 use crate::signal::noise::{turn_on_bias, SlowAxis, SlowNoise};
 use crate::signal::normals::NormalStream;
 use crate::signal::onepole;
-use crate::signal::wide::twin;
+use crate::signal::wide::triplet;
 use crate::stream::Process;
 use crate::world::scenario::Scenario;
 
@@ -749,11 +749,11 @@ impl FullChain {
         }
     }
 
-    twin! {
+    triplet! {
         /// Step 2 of a block: the sensor equation per axis, `sx` (slow noise) → model
-        /// output; four samples per instruction where the CPU has AVX2 (the same bits:
-        /// [`crate::signal::wide`]).
-        fn block_model / block_model_avx2 / block_model_as_built
+        /// output; four samples per instruction where the CPU has AVX2, eight where it has
+        /// AVX-512 (the same bits: [`crate::signal::wide`]).
+        fn block_model / block_model_avx2 / block_model_avx512 / block_model_as_built
             (&self, k: &BlockConstants, b: &Conditions, io: &mut BlockIo<'_>, m: usize)
     }
 
@@ -1408,23 +1408,27 @@ mod tests {
     }
 
     #[test]
-    fn the_avx2_path_gives_the_baseline_bits() {
+    fn the_vector_paths_give_the_baseline_bits() {
         // The full chain under a temperature ramp (ΔT varies sample by sample), in line,
-        // computed with the AVX2 copies of the vector loops (where this CPU has AVX2) and
-        // with the baseline build.
-        if !crate::signal::wide::has_avx2() {
-            eprintln!("this CPU has no AVX2: both runs take the baseline path");
+        // computed with the AVX-512 and AVX2 copies of the vector loops (where this CPU has
+        // them), with the AVX2 ones alone, and with the baseline build.
+        use crate::signal::wide;
+        if !wide::has_avx2() {
+            eprintln!("this CPU has no AVX2: every run takes the baseline path");
+        } else if !wide::has_avx512() {
+            eprintln!("this CPU has no AVX-512: two runs take the AVX2 path");
         }
-        let wide = bits(&collect(full_run(20.0, 3, 10.0, false, None), 1000));
-        let base = crate::signal::wide::baseline(|| {
-            bits(&collect(full_run(20.0, 3, 10.0, false, None), 1000))
-        });
-        assert_eq!(wide.len(), 20_000);
-        assert!(crate::signal::wide::baseline(
-            || !crate::signal::wide::avx2()
-        ));
-        assert_eq!(crate::signal::wide::avx2(), crate::signal::wide::has_avx2());
-        assert!(wide == base);
+        let run = || bits(&collect(full_run(20.0, 3, 10.0, false, None), 1000));
+        let widest = run();
+        let avx2 = wide::without_avx512(run);
+        let base = wide::baseline(run);
+        assert_eq!(widest.len(), 20_000);
+        assert!(wide::baseline(|| !wide::avx2()));
+        assert!(wide::without_avx512(|| !wide::avx512()));
+        assert_eq!(wide::avx2(), wide::has_avx2());
+        assert_eq!(wide::avx512(), wide::has_avx512());
+        assert!(avx2 == base, "AVX2 against the baseline");
+        assert!(widest == base, "AVX-512 against the baseline");
     }
 
     #[test]

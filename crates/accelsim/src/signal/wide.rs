@@ -6,7 +6,8 @@
 //! own, so every operation is the same IEEE 754 operation on the same operands: **the bits
 //! do not depend on the path** (the tests compare the two paths where the CPU has both).
 //! [`avx512`] tells the loops that also have an AVX-512 build (the white normals' step,
-//! the one-pole filter's groups, the ADC counts) where to take it.
+//! the one-pole filter's groups, the ADC counts, and through [`triplet`] the sensor
+//! equation and the temperature ramp) where to take it.
 
 /// Whether to take the AVX2 path: the CPU has it (checked once; a load afterwards).
 #[inline(always)]
@@ -14,11 +15,11 @@ pub(crate) fn avx2() -> bool {
     cpu_has_avx2() && !forced_baseline()
 }
 
-/// Whether to take an AVX-512 path where there is one: the CPU has AVX-512F and VL (checked
-/// once; a load afterwards).
+/// Whether to take an AVX-512 path where there is one: the CPU has AVX-512F, VL and DQ
+/// (checked once; a load afterwards).
 #[inline(always)]
 pub(crate) fn avx512() -> bool {
-    cpu_has_avx512() && !forced_baseline()
+    cpu_has_avx512() && !forced_baseline() && !forced_avx2()
 }
 
 /// Whether this CPU has AVX2.
@@ -34,13 +35,14 @@ fn cpu_has_avx2() -> bool {
     }
 }
 
-/// Whether this CPU has AVX-512F and VL (an AVX-512 path's features).
+/// Whether this CPU has AVX-512F, VL and DQ (an AVX-512 path's features).
 #[inline(always)]
 fn cpu_has_avx512() -> bool {
     #[cfg(target_arch = "x86_64")]
     {
         std::arch::is_x86_feature_detected!("avx512f")
             && std::arch::is_x86_feature_detected!("avx512vl")
+            && std::arch::is_x86_feature_detected!("avx512dq")
     }
     #[cfg(not(target_arch = "x86_64"))]
     {
@@ -73,9 +75,69 @@ macro_rules! twin {
 }
 pub(crate) use twin;
 
+/// [`twin`] with a third copy, `$avx512`, compiled with AVX-512F, VL and DQ enabled (eight
+/// `f64` per instruction, and the conversions between 64-bit integers and `f64` in one
+/// instruction), which `$name` calls where [`avx512`] says so; else the AVX2 copy where
+/// the CPU has AVX2, else `$body` as built. The same operations on every path, so the same
+/// bits.
+macro_rules! triplet {
+    ($(#[$m:meta])* $vis:vis fn $name:ident / $avx2:ident / $avx512:ident / $body:ident
+        (&$self_:ident $(, $arg:ident: $ty:ty)*)) => {
+        $(#[$m])*
+        $vis fn $name(&$self_ $(, $arg: $ty)*) {
+            #[cfg(target_arch = "x86_64")]
+            if $crate::signal::wide::avx2() {
+                if $crate::signal::wide::avx512() {
+                    // SAFETY: the CPU has AVX-512F, VL and DQ (`wide::avx512`).
+                    return unsafe { $self_.$avx512($($arg),*) };
+                }
+                // SAFETY: the CPU has AVX2 (`wide::avx2`).
+                return unsafe { $self_.$avx2($($arg),*) };
+            }
+            $self_.$body($($arg),*)
+        }
+
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2")]
+        unsafe fn $avx2(&$self_ $(, $arg: $ty)*) {
+            $self_.$body($($arg),*)
+        }
+
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2,avx512f,avx512vl,avx512dq")]
+        unsafe fn $avx512(&$self_ $(, $arg: $ty)*) {
+            $self_.$body($($arg),*)
+        }
+    };
+}
+pub(crate) use triplet;
+
 #[cfg(test)]
 thread_local! {
     static BASELINE: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+    static AVX2_ONLY: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Tests only: run `f` with no AVX-512 path on this thread (the AVX2 ones where the CPU
+/// has AVX2), so the AVX-512 copies can be compared with them.
+#[cfg(test)]
+pub(crate) fn without_avx512<R>(f: impl FnOnce() -> R) -> R {
+    AVX2_ONLY.with(|b| b.set(true));
+    let r = f();
+    AVX2_ONLY.with(|b| b.set(false));
+    r
+}
+
+#[cfg(test)]
+#[inline(always)]
+fn forced_avx2() -> bool {
+    AVX2_ONLY.with(|b| b.get())
+}
+
+#[cfg(not(test))]
+#[inline(always)]
+fn forced_avx2() -> bool {
+    false
 }
 
 /// Tests only: run `f` with the baseline path on this thread, so the two paths can be
@@ -100,7 +162,7 @@ fn forced_baseline() -> bool {
     false
 }
 
-/// Whether this CPU has AVX-512F and VL (an AVX-512 path's features).
+/// Whether this CPU has AVX-512F, VL and DQ (an AVX-512 path's features).
 #[cfg(test)]
 pub(crate) fn has_avx512() -> bool {
     cpu_has_avx512()

@@ -11,6 +11,7 @@ use accelsim::model::part::{Part, Tolerance};
 use accelsim::signal::chain::{
     OutputStage, Stage, Temperature, MAX_TEMPERATURE_C, MIN_TEMPERATURE_C,
 };
+use accelsim::signal::draws::recv_polling;
 use accelsim::signal::sim::{AheadWork, Chain, SimConfig, Simulator};
 use accelsim::spec::units::Dimension;
 use accelsim::world::gravity::{gravity_mps2, GravityModel};
@@ -656,13 +657,13 @@ fn pipeline<S: Scenario + Clone + Send + 'static>(
         s.spawn(move || {
             // Ends when the run ends (dropping `full_tx` ends the loop below) or when the
             // writer has stopped (its channels are gone).
-            while let Ok(mut b) = empty_rx.recv() {
+            while let Ok(mut b) = recv_polling(&empty_rx) {
                 if !produce(sim, &mut b) || full_tx.send(b).is_err() {
                     break;
                 }
             }
         });
-        for b in full_rx.iter() {
+        while let Ok(b) = recv_polling(&full_rx) {
             consume(&b)?;
             // The simulation may have finished and gone: nothing to give back to.
             let _ = empty_tx.send(b);

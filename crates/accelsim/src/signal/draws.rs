@@ -12,8 +12,9 @@
 //! saturation and output. Each stream is consumed in the same order either way, so the
 //! samples are the same bits at any thread count.
 
-use std::sync::mpsc::{channel, sync_channel, Receiver, Sender};
+use std::sync::mpsc::{channel, sync_channel, Receiver, RecvError, Sender, TryRecvError};
 use std::sync::Mutex;
+use std::time::{Duration, Instant};
 
 use crate::signal::noise::{SlowAxis, FILL_PIECE};
 use crate::signal::normals::NormalStream;
@@ -283,6 +284,33 @@ struct Chunk {
 pub(crate) const AHEAD_CHUNK: usize = 4096;
 /// Chunks queued ahead of the consumer.
 const AHEAD_DEPTH: usize = 3;
+/// How long either end of a queue waits for the other by polling before it blocks
+/// ([`recv_polling`]). A chunk takes each side 10–40 µs, so a wait in a balanced run ends
+/// within this; a thread that blocks instead goes to sleep, and on a virtual machine its
+/// wake-up (a system call by the other side, an interrupt between the virtual CPUs) took
+/// ≈ 11 % of the two threads' CPU time (docs/BENCHMARKS.md).
+const POLL_BEFORE_BLOCKING: Duration = Duration::from_micros(100);
+
+/// `rx.recv()`, polled for up to [`POLL_BEFORE_BLOCKING`] (100 µs) before it blocks: the
+/// same values in the same order. Between polls the thread yields its core
+/// ([`std::thread::yield_now`]), so a waiting thread leaves the core to any other that can
+/// run (a writer thread, the kernel's copy into the page cache) rather than spinning on
+/// it, and still wakes without the other side's system call and the interrupt between
+/// cores that a sleeping thread needs. For hand-overs of work that takes each side tens of
+/// microseconds, such as a simulation's chunks between threads.
+pub fn recv_polling<T>(rx: &Receiver<T>) -> Result<T, RecvError> {
+    let start = Instant::now();
+    loop {
+        match rx.try_recv() {
+            Ok(v) => return Ok(v),
+            Err(TryRecvError::Disconnected) => return Err(RecvError),
+            Err(TryRecvError::Empty) => std::thread::yield_now(),
+        }
+        if start.elapsed() > POLL_BEFORE_BLOCKING {
+            return rx.recv();
+        }
+    }
+}
 
 /// The random inputs of a run: drawn in line, or ahead on a thread of their own.
 pub(crate) enum Randoms {
@@ -345,7 +373,9 @@ impl Ahead {
                 let mut left = total;
                 // Ends at the run's end, or when the simulator is gone (its channels closed).
                 while left > 0 {
-                    let Ok(mut c) = empty_rx.recv() else { break };
+                    let Ok(mut c) = recv_polling(&empty_rx) else {
+                        break;
+                    };
                     let m = left.min(AHEAD_CHUNK as u64) as usize;
                     for i in 0..3 {
                         c.eps[i].resize(m, 0.0);
@@ -499,12 +529,12 @@ impl Ahead {
 
     /// Hands the used chunk back to the thread and takes the next one.
     fn next_chunk(&mut self) {
-        let next = self
-            .full
-            .get_mut()
-            .expect("never locked, so never poisoned")
-            .recv()
-            .expect("the random-draw thread ended before the run did");
+        let next = recv_polling(
+            self.full
+                .get_mut()
+                .expect("never locked, so never poisoned"),
+        )
+        .expect("the random-draw thread ended before the run did");
         let used = std::mem::replace(&mut self.cur, next);
         // The thread may have finished the run's draws and gone.
         let _ = self.empty.send(used);
@@ -523,5 +553,29 @@ fn draw_local(
 ) {
     if let Some(local) = local.as_mut() {
         local.draw(eps, [&mut [], &mut [], &mut []], lp, m);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn recv_polling_gives_every_value_in_order_then_the_end() {
+        // A sender that pauses now and then for longer than the polling lasts (so some
+        // receives block) and mostly not at all (so most are found by polling).
+        let (tx, rx) = sync_channel::<u32>(2);
+        let sender = std::thread::spawn(move || {
+            for k in 0..2000u32 {
+                if k % 250 == 0 {
+                    std::thread::sleep(POLL_BEFORE_BLOCKING * 3);
+                }
+                tx.send(k).expect("receiver alive");
+            }
+        });
+        let got: Vec<u32> = std::iter::from_fn(|| recv_polling(&rx).ok()).collect();
+        sender.join().expect("sender finished");
+        assert_eq!(got, (0..2000).collect::<Vec<_>>());
+        assert!(recv_polling(&rx).is_err(), "the sender is gone");
     }
 }

@@ -291,7 +291,7 @@ const AHEAD_DEPTH: usize = 3;
 /// ≈ 11 % of the two threads' CPU time (docs/BENCHMARKS.md).
 const POLL_BEFORE_BLOCKING: Duration = Duration::from_micros(100);
 
-/// `rx.recv()`, polled for up to [`POLL_BEFORE_BLOCKING`] (100 µs) before it blocks: the
+/// `rx.recv()`, polled for up to 100 µs before it blocks: the
 /// same values in the same order. Between polls the thread yields its core
 /// ([`std::thread::yield_now`]), so a waiting thread leaves the core to any other that can
 /// run (a writer thread, the kernel's copy into the page cache) rather than spinning on

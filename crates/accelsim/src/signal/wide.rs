@@ -12,14 +12,15 @@
 /// Whether to take the AVX2 path: the CPU has it (checked once; a load afterwards).
 #[inline(always)]
 pub(crate) fn avx2() -> bool {
-    cpu_has_avx2() && !forced_baseline()
+    cpu_has_avx2() && !forced().0
 }
 
 /// Whether to take an AVX-512 path where there is one: the CPU has AVX-512F, VL and DQ
 /// (checked once; a load afterwards).
 #[inline(always)]
 pub(crate) fn avx512() -> bool {
-    cpu_has_avx512() && !forced_baseline() && !forced_avx2()
+    let (baseline, avx2_only) = forced();
+    cpu_has_avx512() && !baseline && !avx2_only
 }
 
 /// Whether this CPU has AVX2.
@@ -50,6 +51,19 @@ fn cpu_has_avx512() -> bool {
     }
 }
 
+/// Defines `$copy`, the method `$body` compiled with the target features `$features`
+/// (called only where the CPU has them: the caller's SAFETY).
+macro_rules! compiled_copy {
+    ($features:literal, $copy:ident, $body:ident, $self_:ident, ($($arg:ident: $ty:ty),*)) => {
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = $features)]
+        unsafe fn $copy(&$self_ $(, $arg: $ty)*) {
+            $self_.$body($($arg),*)
+        }
+    };
+}
+pub(crate) use compiled_copy;
+
 /// Defines `$avx2`, a copy of the method `$body` compiled with AVX2 enabled, and makes
 /// `$name` call it where the CPU has AVX2, else `$body` as built. `$body` must be
 /// `#[inline(always)]` so that its code is compiled into the copy.
@@ -65,12 +79,7 @@ macro_rules! twin {
             }
             $self_.$body($($arg),*)
         }
-
-        #[cfg(target_arch = "x86_64")]
-        #[target_feature(enable = "avx2")]
-        unsafe fn $avx2(&$self_ $(, $arg: $ty)*) {
-            $self_.$body($($arg),*)
-        }
+        $crate::signal::wide::compiled_copy!("avx2", $avx2, $body, $self_, ($($arg: $ty),*));
     };
 }
 pub(crate) use twin;
@@ -96,18 +105,10 @@ macro_rules! triplet {
             }
             $self_.$body($($arg),*)
         }
-
-        #[cfg(target_arch = "x86_64")]
-        #[target_feature(enable = "avx2")]
-        unsafe fn $avx2(&$self_ $(, $arg: $ty)*) {
-            $self_.$body($($arg),*)
-        }
-
-        #[cfg(target_arch = "x86_64")]
-        #[target_feature(enable = "avx2,avx512f,avx512vl,avx512dq")]
-        unsafe fn $avx512(&$self_ $(, $arg: $ty)*) {
-            $self_.$body($($arg),*)
-        }
+        $crate::signal::wide::compiled_copy!("avx2", $avx2, $body, $self_, ($($arg: $ty),*));
+        $crate::signal::wide::compiled_copy!(
+            "avx2,avx512f,avx512vl,avx512dq", $avx512, $body, $self_, ($($arg: $ty),*)
+        );
     };
 }
 pub(crate) use triplet;
@@ -118,48 +119,44 @@ thread_local! {
     static AVX2_ONLY: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
 }
 
+/// Tests only: run `f` with `flag` set on this thread.
+#[cfg(test)]
+fn with_set<R>(
+    flag: &'static std::thread::LocalKey<std::cell::Cell<bool>>,
+    f: impl FnOnce() -> R,
+) -> R {
+    flag.with(|b| b.set(true));
+    let r = f();
+    flag.with(|b| b.set(false));
+    r
+}
+
+/// Tests only: run `f` with the baseline path on this thread, so the paths can be
+/// compared.
+#[cfg(test)]
+pub(crate) fn baseline<R>(f: impl FnOnce() -> R) -> R {
+    with_set(&BASELINE, f)
+}
+
 /// Tests only: run `f` with no AVX-512 path on this thread (the AVX2 ones where the CPU
 /// has AVX2), so the AVX-512 copies can be compared with them.
 #[cfg(test)]
 pub(crate) fn without_avx512<R>(f: impl FnOnce() -> R) -> R {
-    AVX2_ONLY.with(|b| b.set(true));
-    let r = f();
-    AVX2_ONLY.with(|b| b.set(false));
-    r
+    with_set(&AVX2_ONLY, f)
 }
 
+/// Whether a test forces the baseline path, and whether it forces the AVX2 path over the
+/// AVX-512 one (never outside tests).
 #[cfg(test)]
 #[inline(always)]
-fn forced_avx2() -> bool {
-    AVX2_ONLY.with(|b| b.get())
+fn forced() -> (bool, bool) {
+    (BASELINE.with(|b| b.get()), AVX2_ONLY.with(|b| b.get()))
 }
 
 #[cfg(not(test))]
 #[inline(always)]
-fn forced_avx2() -> bool {
-    false
-}
-
-/// Tests only: run `f` with the baseline path on this thread, so the two paths can be
-/// compared.
-#[cfg(test)]
-pub(crate) fn baseline<R>(f: impl FnOnce() -> R) -> R {
-    BASELINE.with(|b| b.set(true));
-    let r = f();
-    BASELINE.with(|b| b.set(false));
-    r
-}
-
-#[cfg(test)]
-#[inline(always)]
-fn forced_baseline() -> bool {
-    BASELINE.with(|b| b.get())
-}
-
-#[cfg(not(test))]
-#[inline(always)]
-fn forced_baseline() -> bool {
-    false
+fn forced() -> (bool, bool) {
+    (false, false)
 }
 
 /// Whether this CPU has AVX-512F, VL and DQ (an AVX-512 path's features).

@@ -291,13 +291,13 @@ const AHEAD_DEPTH: usize = 3;
 /// ≈ 11 % of the two threads' CPU time (docs/BENCHMARKS.md).
 const POLL_BEFORE_BLOCKING: Duration = Duration::from_micros(100);
 
-/// `rx.recv()`, polled for up to 100 µs before it blocks: the
-/// same values in the same order. Between polls the thread yields its core
-/// ([`std::thread::yield_now`]), so a waiting thread leaves the core to any other that can
-/// run (a writer thread, the kernel's copy into the page cache) rather than spinning on
-/// it, and still wakes without the other side's system call and the interrupt between
-/// cores that a sleeping thread needs. For hand-overs of work that takes each side tens of
-/// microseconds, such as a simulation's chunks between threads.
+/// `rx.recv()`, polled for up to 100 µs before it blocks: the same values in the same
+/// order. Between polls the thread yields its core ([`std::thread::yield_now`]), so a
+/// waiting thread leaves the core to any other that can run (a writer thread, the kernel's
+/// copy into the page cache) rather than spinning on it. It still goes on at once when
+/// the value comes, without the system call by the sender and the interrupt between cores
+/// that waking a sleeping thread takes. For hand-overs of work that takes each side tens
+/// of microseconds, such as a simulation's chunks between threads.
 pub fn recv_polling<T>(rx: &Receiver<T>) -> Result<T, RecvError> {
     let start = Instant::now();
     loop {

@@ -212,7 +212,8 @@ pub(crate) fn zeros(m: usize) -> &'static [f64] {
 
 /// Slow-noise values made per call of [`SlowAxis::fill_three`]: the fill's own piece
 /// ([`FILL_PIECE`], 4096), so that its per-piece work (each term's updates in the piece,
-/// the piece's bookkeeping) is spread over a whole piece rather than one block's 256.
+/// the piece's bookkeeping) is spread over a whole piece rather than one block's
+/// [`BLOCK`].
 const SLOW_AHEAD: usize = FILL_PIECE;
 
 /// The slow noise of three axes, filled [`SLOW_AHEAD`] samples at a time and handed out
@@ -280,7 +281,7 @@ struct Chunk {
 /// (4096 samples of draws and model values are 192 KB; with [`AHEAD_DEPTH`] queued, the
 /// one in use and the one being filled, ≈ 1 MB). Against 32 768, this cut the CPU time of
 /// a two-thread `simulate` by a fifth (docs/BENCHMARKS.md). A multiple of the consumer's
-/// block (256), so its blocks never span two chunks.
+/// block ([`BLOCK`], 512), so its blocks never span two chunks.
 pub(crate) const AHEAD_CHUNK: usize = 4096;
 /// Chunks queued ahead of the consumer.
 const AHEAD_DEPTH: usize = 3;

@@ -1004,8 +1004,11 @@ pub enum AheadWork {
     Model,
 }
 
-/// Samples per noise block in [`Simulator::fill`].
-pub(crate) const BLOCK: usize = 256;
+/// Samples per block in [`Simulator::fill`]: each stage runs over a block before the next
+/// does. 512 against 256 made the full chain ≈ 2 % faster, its per-block work (each
+/// kernel's constants, the calls between stages) spread over twice the samples, while its
+/// buffers (≈ 52 KB) stay in the core's L1 and L2 caches (docs/BENCHMARKS.md).
+pub(crate) const BLOCK: usize = 512;
 // A drawing thread's chunks hold whole blocks, so a block is copied only when the caller's
 // buffers are not whole blocks.
 const _: () = assert!(crate::signal::draws::AHEAD_CHUNK.is_multiple_of(BLOCK));

@@ -14,8 +14,9 @@
 #   tN-null      the same to /dev/null (--format npy)
 #   t2X-KIND     --threads 2 with the work split X in place of the default for that
 #                output (the hidden --split): m model, n noise (the second thread's share),
-#                mw / nw the same plus a writing thread. A file defaults to model+writer
-#                (= t2mw), /dev/null to noise (= t2n).
+#                mw / nw the same plus a writing thread, w the writing thread alone (the
+#                whole simulation on the other). A file defaults to writer (= t2w) at two
+#                threads (model+writer at three or more), /dev/null to noise (= t2n).
 # Every output is compared with the single-thread one (cmp): a difference stops the script.
 set -euo pipefail
 trap 'rc=$?; echo "threads.sh: FAILED (exit $rc) at line $LINENO: $BASH_COMMAND" >&2; exit $rc' ERR
@@ -51,6 +52,7 @@ one() { # CASE
     case $c in
     t2m-*) extra=(--split model) ;; t2n-*) extra=(--split noise) ;;
     t2mw-*) extra=(--split model+writer) ;; t2nw-*) extra=(--split noise+writer) ;;
+    t2w-*) extra=(--split writer) ;;
     esac
     f="$WORK/$c.npy"
     case $c in
@@ -61,7 +63,7 @@ one() { # CASE
     esac
     case $c in *-null) ;; *) cmp -s "$f" "$WORK/ref.npy" || { echo "$c: output differs from --threads 1" >&2; exit 1; } ;; esac
 }
-read -r -a CASES <<<"${CASES:-t1-new t2-new t2m-new t2nw-new t1-replace t2-replace t2m-replace t2nw-replace t1-null t2-null t2mw-null}"
+read -r -a CASES <<<"${CASES:-t1-new t2-new t2mw-new t2nw-new t1-replace t2-replace t2mw-replace t2nw-replace t1-null t2-null t2w-null}"
 for r in $(seq 1 "$REPS"); do
     echo "rep $r (load $(uptime | sed 's/.*load average: //'))"
     k=${#CASES[@]}

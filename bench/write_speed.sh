@@ -15,6 +15,10 @@
 #   npy1-new, npy1-replace   the same with --threads 1 (the default is all cores)
 #   dd-new        dd if=/dev/zero of=F.bin bs=1M, the NPY file's byte count (F absent)
 #   dd-replace    the same over an existing F.bin (dd truncates it, as a replace frees it)
+#   dd64k-new, dd64k-replace   the same with bs=64k: on the fourth development machine
+#                 (Linux 6.18, a virtual machine) writes of 1 MB into a new file cost the
+#                 kernel 2-8 times as much as writes of 64 KB, so NPY is compared with the
+#                 faster of the two (docs/BENCHMARKS.md)
 #   csv           ... -o F.csv (replacing; shortest round-trip numbers)
 #   csv-digits6   ... --digits 6 -o F.csv (replacing)
 #   csv1, csv1-digits6   the same with --threads 1
@@ -51,6 +55,9 @@ timed() { # CASE CMD... : run under GNU time, record wall and peak RSS
     printf '  %-20s %8.2f s %8.1f M samples/s  CPU %6.2f s  peak RSS %7d KB\n' "$case" "$wall" \
         "$(echo "$N / $wall / 1000000" | bc -l)" "$(echo "$user + $sys" | bc -l)" "$rss"
 }
+dd_bs() { # CASE: dd's block size for a dd case
+    case $1 in dd64k-*) echo 64k ;; *) echo 1M ;; esac
+}
 one() { # CASE: a case of the list above, or before-CASE for the same with $BEFORE
     local BIN=$BIN c=$1
     if [[ $c == before-* ]]; then BIN=$BEFORE; c=${c#before-}; fi
@@ -61,10 +68,10 @@ one() { # CASE: a case of the list above, or before-CASE for the same with $BEFO
     npy1-new) rm -f "$WORK/b.npy"; sync; timed "$1" "$BIN" "${SIM[@]}" --threads 1 -o "$WORK/b.npy" ;;
     npy1-replace) [ -f "$WORK/b.npy" ] || "$BIN" "${SIM[@]}" -o "$WORK/b.npy" 2>/dev/null; sync
         timed "$1" "$BIN" "${SIM[@]}" --threads 1 -o "$WORK/b.npy" ;;
-    dd-new) rm -f "$WORK/d.bin"; sync
-        timed "$1" dd if=/dev/zero of="$WORK/d.bin" bs=1M count="$BYTES" iflag=count_bytes ;;
-    dd-replace) [ -f "$WORK/d.bin" ] || dd if=/dev/zero of="$WORK/d.bin" bs=1M count="$BYTES" iflag=count_bytes 2>/dev/null; sync
-        timed "$1" dd if=/dev/zero of="$WORK/d.bin" bs=1M count="$BYTES" iflag=count_bytes ;;
+    dd-new | dd64k-new) rm -f "$WORK/d.bin"; sync
+        timed "$1" dd if=/dev/zero of="$WORK/d.bin" bs="$(dd_bs "$c")" count="$BYTES" iflag=count_bytes ;;
+    dd-replace | dd64k-replace) [ -f "$WORK/d.bin" ] || dd if=/dev/zero of="$WORK/d.bin" bs=1M count="$BYTES" iflag=count_bytes 2>/dev/null; sync
+        timed "$1" dd if=/dev/zero of="$WORK/d.bin" bs="$(dd_bs "$c")" count="$BYTES" iflag=count_bytes ;;
     csv) sync; timed "$1" "$BIN" "${SIM[@]}" -o "$WORK/a.csv" ;;
     csv-digits6) sync; timed "$1" "$BIN" "${SIM[@]}" --digits 6 -o "$WORK/a.csv" ;;
     csv1) sync; timed "$1" "$BIN" "${SIM[@]}" --threads 1 -o "$WORK/a.csv" ;;
@@ -72,9 +79,9 @@ one() { # CASE: a case of the list above, or before-CASE for the same with $BEFO
     *) echo "write_speed.sh: unknown case $1" >&2; exit 2 ;;
     esac
 }
-read -r -a CASES <<<"${CASES:-npy-new npy-replace dd-new dd-replace csv csv-digits6}"
+read -r -a CASES <<<"${CASES:-npy-new npy-replace dd-new dd-replace dd64k-new dd64k-replace csv csv-digits6}"
 if [ -n "${BEFORE:-}" ]; then
-    for c in "${CASES[@]}"; do [[ $c == dd-* ]] || CASES+=("before-$c"); done
+    for c in "${CASES[@]}"; do [[ $c == dd* ]] || CASES+=("before-$c"); done
 fi
 for r in $(seq 1 "$REPS"); do
     echo "rep $r"
@@ -101,6 +108,13 @@ def ratio(a, b, what):
         print(f"  {what}: {med[b] / med[a]:.2f}")
 ratio("npy-new", "dd-new", "NPY new / dd new (throughput ratio)")
 ratio("npy-replace", "dd-replace", "NPY replace / dd replace")
+ratio("npy-new", "dd64k-new", "NPY new / dd bs=64k new")
+ratio("npy-replace", "dd64k-replace", "NPY replace / dd bs=64k replace")
+for kind in ("new", "replace"):
+    dds = [d for d in (f"dd-{kind}", f"dd64k-{kind}") if d in med]
+    if f"npy-{kind}" in med and dds:
+        best = min(dds, key=lambda d: med[d])
+        ratio(f"npy-{kind}", best, f"NPY {kind} / the faster dd ({best})")
 ratio("npy-new", "npy1-new", "NPY new, all cores / --threads 1 (speed-up)")
 ratio("npy-replace", "npy1-replace", "NPY replace, all cores / --threads 1 (speed-up)")
 ratio("csv", "npy-replace", "CSV / NPY (throughput ratio)")

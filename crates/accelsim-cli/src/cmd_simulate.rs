@@ -169,16 +169,20 @@ pub struct Args {
     /// Run even when the estimated time or file size passes the limits (docs/RELIABILITY.md).
     #[arg(long)]
     force: bool,
-    /// Threads (default: all cores). With 2 or more the random numbers are computed ahead on
-    /// a second thread (with slow noise, that and as much of the white noise as evens the
-    /// threads' work; to a file, with the sensor equation, while a third writes: writing
-    /// waits on the kernel much of the time). The output is the same bytes at any count.
+    /// Threads (default: all cores). To a file, 2: the simulation on one while the other
+    /// writes (the kernel's copy into the page cache costs about as much as the
+    /// simulation); 3 or more: the random numbers and the sensor equation computed ahead on
+    /// one, the rest of the simulation on another, the writing on a third. Otherwise (a
+    /// pipe, /dev/null), 2 or more: the random numbers computed ahead on a second thread
+    /// (with slow noise, that and as much of the white noise as evens the threads' work).
+    /// The output is the same bytes at any count.
     #[arg(long)]
     threads: Option<usize>,
     /// Benchmarks only (bench/threads.sh): how the work is split with --threads ≥ 2, in
-    /// place of the choice by output (a file: model+writer; otherwise noise): the second
-    /// thread's share `noise` or `model`, `+writer` for a thread that writes.
-    #[arg(long, hide = true, value_parser = ["noise", "model", "noise+writer", "model+writer"])]
+    /// place of the choice by output (a file: writer at 2 threads, model+writer at more;
+    /// otherwise noise): the drawing thread's share `noise` or `model`, `+writer` for a
+    /// thread that writes besides, `writer` for a writing thread and no drawing thread.
+    #[arg(long, hide = true, value_parser = ["noise", "model", "writer", "noise+writer", "model+writer"])]
     split: Option<String>,
 }
 
@@ -478,20 +482,26 @@ fn go<S: Scenario + Clone + Send + 'static>(
     let want_truth = a.truth || (show_truth && recorder.is_some());
     let threads = crate::limits::effective_threads(crate::limits::threads(a.threads));
     // Writing a file costs much time per sample in the kernel (the copy into the page
-    // cache): then the writing gets a thread and the sensor equation goes ahead with the
-    // noise (docs/BENCHMARKS.md has each split measured).
+    // cache): then the writing gets a thread of its own. On two cores the whole
+    // simulation runs on the other (a drawing thread beside it would make three threads
+    // on two cores, and its draws would cross between them); with more, the noise and
+    // the sensor equation also go ahead on a third (docs/BENCHMARKS.md has each split
+    // measured).
     let to_file = a.output != "-" && std::fs::metadata(&a.output).map_or(true, |m| m.is_file());
     let split = match a.split.as_deref() {
         Some(s) => s,
+        None if to_file && threads == 2 => "writer",
         None if to_file => "model+writer",
         None => "noise",
     };
     let work = if split.starts_with("model") {
-        AheadWork::Model
+        Some(AheadWork::Model)
+    } else if split.starts_with("noise") {
+        Some(AheadWork::Noise)
     } else {
-        AheadWork::Noise
+        None
     };
-    let writer_thread = split.ends_with("+writer");
+    let writer_thread = split.ends_with("writer");
     let axes = spec.axes;
     let mut pump = |w: &mut dyn Write| -> Result<()> {
         let (suffix, scale) = match stage.stage() {
@@ -636,9 +646,11 @@ fn pipeline<S: Scenario + Clone + Send + 'static>(
     mut produce: impl FnMut(&mut Simulator<S>, &mut Batch) -> bool + Send,
     mut consume: impl FnMut(&Batch) -> Result<()>,
     want_truth: bool,
-    (work, writer_thread): (AheadWork, bool),
+    (work, writer_thread): (Option<AheadWork>, bool),
 ) -> Result<()> {
-    sim.draw_ahead(threads, work);
+    if let Some(work) = work {
+        sim.draw_ahead(threads, work);
+    }
     if threads <= 1 || !writer_thread {
         let mut b = Batch::new(want_truth);
         while produce(sim, &mut b) {

@@ -186,7 +186,7 @@ fn every_split_of_the_work_gives_the_same_bytes() {
         fs::read(dir.path().join(name)).unwrap()
     };
     let want = run(&["--threads", "1"], "one.npy");
-    for split in ["noise", "model", "noise+writer", "model+writer"] {
+    for split in ["noise", "model", "writer", "noise+writer", "model+writer"] {
         let got = run(&["--threads", "2", "--split", split], "two.npy");
         assert!(got == want, "--split {split} differs from --threads 1");
     }

@@ -9,6 +9,12 @@
 //! rng  = Xoshiro256++ seeded from key (via SplitMix64, rand_xoshiro's seed_from_u64)
 //! ```
 //!
+//! The white noise of a simulation is drawn in segments of [`WHITE_SEGMENT`] samples, each
+//! from a stream of its own ([`segment_key`]: the first segment's key is the axis's key
+//! itself), so that any segment can be drawn without drawing the ones before it: two
+//! threads share the drawing of one run's white noise, segment by segment, and get the
+//! same bits as one.
+//!
 //! SplitMix64: Steele, Lea & Flood, "Fast splittable pseudorandom number generators",
 //! OOPSLA 2014; Xoshiro256++: Blackman & Vigna, ACM TOMS 47(4), 2021.
 
@@ -105,6 +111,28 @@ pub fn key(seed: u64, part: u64, axis: usize, process: Process) -> u64 {
     mix(mix(mix(mix(seed) ^ part) ^ axis as u64) ^ process.id())
 }
 
+/// Samples per segment of a simulation's white noise: samples `k·4096 …` of an axis are
+/// drawn from the stream of [`segment_key`]`(key, k)`. Part of the value-stability
+/// contract.
+pub const WHITE_SEGMENT: u64 = 4096;
+
+/// The key of segment `segment` of a white-noise stream whose key is `key`:
+///
+/// ```text
+/// segment_key(key, 0) = key,   segment_key(key, k) = mix(key ⊕ mix(k))  (k ≥ 1)
+/// ```
+///
+/// The first segment keeps the stream's own key, so a run of at most [`WHITE_SEGMENT`]
+/// samples draws what it drew before segments were introduced. Part of the
+/// value-stability contract.
+pub fn segment_key(key: u64, segment: u64) -> u64 {
+    if segment == 0 {
+        key
+    } else {
+        mix(key ^ mix(segment))
+    }
+}
+
 /// The stream of `process` on `axis` (0, 1, 2) of part number `part` under `seed`.
 ///
 /// The white noise draws its normals from
@@ -127,5 +155,17 @@ mod tests {
         assert_ne!(base, first(1, 0, 1, Process::WhiteNoise));
         assert_ne!(base, first(1, 0, 0, Process::Bias));
         assert_eq!(base, first(1, 0, 0, Process::WhiteNoise));
+    }
+
+    #[test]
+    fn segments_keep_the_first_key_and_differ_after_it() {
+        let k = key(1, 0, 0, Process::WhiteNoise);
+        assert_eq!(segment_key(k, 0), k);
+        let keys: std::collections::HashSet<u64> = (0..1000).map(|s| segment_key(k, s)).collect();
+        assert_eq!(keys.len(), 1000, "no two segments share a key");
+        assert_ne!(
+            segment_key(k, 1),
+            segment_key(key(1, 0, 1, Process::WhiteNoise), 1)
+        );
     }
 }

@@ -10,7 +10,9 @@
 //! the full chain's were added when the one-pole filter's recursion moved to groups of
 //! eight samples, a value-breaking change of its own; the slow noise's changed, and its
 //! design updated every 4 samples was added, when its samples between two instants came
-//! to be computed from the instant's total: CHANGELOG.md.)
+//! to be computed from the instant's total: CHANGELOG.md. The white noise's segments, each
+//! from a stream of its own, changed every sample from the 4097th on and added the pins of
+//! the segments' boundaries.)
 
 use accelsim::model::equations::ModelForm;
 use accelsim::model::params::SlowNoise;
@@ -237,6 +239,48 @@ fn samples_of_a_seeded_full_chain_run_are_pinned() {
     for chunk in [40, 3, 1] {
         let got = seeded_run_with(chunk, accelsim::signal::sim::Chain::full(), 1000.0, 40);
         for (i, pin) in PINNED_FULL_CHAIN {
+            let s = got[i];
+            assert_eq!(
+                s.map(f64::to_bits),
+                pin,
+                "sample {i} (chunk {chunk}): got {s:?}, pinned {:?}",
+                pin.map(f64::from_bits)
+            );
+        }
+    }
+}
+
+/// Samples 4095, 4096, 8191 and 8192 (m/s², x y z) of the seeded run of
+/// `first_samples_of_a_seeded_adxl335_run_are_pinned` at 10 kHz: the last sample of the
+/// white noise's first segment and the first of the second and third
+/// (`stream::WHITE_SEGMENT`, each segment drawn from its own stream); decimal values in
+/// comments.
+const PINNED_SEGMENTS: [(usize, [u64; 3]); 4] = [
+    (
+        4095,
+        [0xc0060a475a1eb348, 0x3fb49eaa6f2ff760, 0x401bd8151ba49c9c],
+    ), // -2.7550189056986802, 0.08054604734931337, 6.961018020555596
+    (
+        4096,
+        [0xc0067346cc5f1826, 0xbfc8f3186e73ebf5, 0x401c2ce4cea6b62f],
+    ), // -2.806287380840348, -0.19491868394092618, 7.043841580319664
+    (
+        8191,
+        [0xc005ff8d6c09fa73, 0xbf80d6853e926dd2, 0x401c1e0031e278dc],
+    ), // -2.7497814598603383, -0.008221665355725803, 7.02929761833931
+    (
+        8192,
+        [0xc006287c7e633daf, 0xbfc8a9849a78d848, 0x401c25d70f5da92c],
+    ), // -2.769768702891916, -0.19267327826099945, 7.036953201381305
+];
+
+#[test]
+fn samples_at_the_white_noises_segment_boundaries_are_pinned() {
+    assert_eq!(accelsim::stream::WHITE_SEGMENT, 4096);
+    // Read in chunks of 1000 (across the boundaries) and 4096 (on them).
+    for chunk in [1000, 4096] {
+        let got = seeded_run_with(chunk, Default::default(), 10_000.0, 8193);
+        for (i, pin) in PINNED_SEGMENTS {
             let s = got[i];
             assert_eq!(
                 s.map(f64::to_bits),

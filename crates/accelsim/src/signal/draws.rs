@@ -9,8 +9,12 @@
 //! [`crate::signal::sim::Simulator::draw_ahead`] starts a thread that computes the first
 //! (with [`crate::signal::sim::AheadWork::Noise`]) or both (`Model`) in chunks of 4096
 //! samples passed through a queue of three, while the calling thread runs the filters,
-//! saturation and output. Each stream is consumed in the same order either way, so the
-//! samples are the same bits at any thread count.
+//! saturation and output. With `Noise` the calling thread also draws the white noise of
+//! some chunks itself ([`Share`]), to even the two threads' work: the white noise is drawn
+//! in segments of [`WHITE_SEGMENT`] samples, each from a stream of its own
+//! ([`segment_key`]), so a chunk's white noise does not depend on who drew the chunks
+//! before it. Every other stream is consumed in the same order either way, so the samples
+//! are the same bits at any thread count.
 
 use std::sync::mpsc::{channel, sync_channel, Receiver, RecvError, Sender, TryRecvError};
 use std::sync::Mutex;
@@ -19,28 +23,129 @@ use std::time::{Duration, Instant};
 use crate::signal::noise::{SlowAxis, FILL_PIECE};
 use crate::signal::normals::NormalStream;
 use crate::signal::sim::BLOCK;
+use crate::stream::{segment_key, WHITE_SEGMENT};
 
 /// The streams themselves, drawn from in sample order.
 pub(crate) struct RandomSource {
-    rngs: Box<[NormalStream; 3]>,
+    white: Box<WhiteStreams>,
     /// The slow noise per axis and its values drawn ahead (`None` when the run has no
-    /// slow-noise stage).
+    /// slow-noise stage, and in a source that draws only white noise).
     slow: Option<Box<SlowAhead>>,
     /// Normal draws per sample of a low-pass axis (0: the axis takes one draw per sample
     /// into `eps`).
     lp_draws: [usize; 3],
-    /// The axes whose white-noise stream this source draws (all, unless [`RandomSource::split`]).
-    white: [bool; 3],
+}
+
+/// What the white noise costs to draw, per normal, in ns: the fastest bench's draws of the
+/// full chain, 5.7 ns for three axes' normals and the slow terms' (fourth development
+/// machine, 2026-12-24). A guide for dividing the work between threads, nothing more.
+const WHITE_NS_PER_DRAW: f64 = 1.9;
+/// What an axis's slow noise costs per sample, in ns: the fastest bench's
+/// `slow_noise_3_axes`, 3.2–3.9 ns for three axes with bias instability and random walk
+/// (fourth development machine, 2026-12-24). A guide, as [`WHITE_NS_PER_DRAW`].
+const SLOW_NS_PER_SAMPLE: f64 = 1.2;
+
+/// The three axes' white-noise normals: per axis, a [`NormalStream`] for each segment of
+/// [`WHITE_SEGMENT`] samples, keyed by [`segment_key`] from the axis's own key. Any
+/// segment can be drawn without drawing those before it ([`WhiteStreams::seek`]).
+#[derive(Clone)]
+struct WhiteStreams {
+    keys: [u64; 3],
+    rngs: [NormalStream; 3],
+    /// The next sample to draw.
+    at: u64,
+    /// Whether `rngs` stand at sample `at` (false after a seek, until the next draw).
+    placed: bool,
+}
+
+impl WhiteStreams {
+    fn new(keys: [u64; 3]) -> WhiteStreams {
+        WhiteStreams {
+            keys,
+            rngs: keys.map(NormalStream::from_key),
+            at: 0,
+            placed: true,
+        }
+    }
+
+    /// Moves on to sample `at`, drawing nothing.
+    fn seek(&mut self, at: u64) {
+        if at != self.at {
+            self.at = at;
+            self.placed = false;
+        }
+    }
+
+    /// Starts the segment of sample `at` on each axis, moved on past its samples before
+    /// `at` (`per[i]` draws per sample): nothing to move past where `at` starts a segment,
+    /// as every hand-over between threads does.
+    fn place(&mut self, per: [usize; 3]) {
+        let segment = self.at / WHITE_SEGMENT;
+        let into = (self.at % WHITE_SEGMENT) as usize;
+        let mut scratch = [0.0; 64];
+        for ((rng, key), per) in self.rngs.iter_mut().zip(self.keys).zip(per) {
+            *rng = NormalStream::from_key(segment_key(key, segment));
+            let mut left = into * per;
+            while left > 0 {
+                let n = left.min(scratch.len());
+                rng.fill(&mut scratch[..n]);
+                left -= n;
+            }
+        }
+        self.placed = true;
+    }
+
+    /// The next `m` samples' draws: per axis, `m` into `eps[i]`, or on a low-pass axis
+    /// (`lp_draws[i]` = d > 0) `m·d` into `lp[i]` and zeros into `eps[i]`.
+    fn draw(
+        &mut self,
+        eps: [&mut [f64]; 3],
+        lp: &mut [Vec<f64>; 3],
+        lp_draws: [usize; 3],
+        m: usize,
+    ) {
+        let per = lp_draws.map(|d| d.max(1));
+        for (i, d) in lp_draws.into_iter().enumerate() {
+            if d > 0 {
+                lp[i].resize(m * d, 0.0);
+            }
+        }
+        let [e0, e1, e2] = eps;
+        let eps = [e0, e1, e2];
+        let mut done = 0;
+        while done < m {
+            if !self.placed || (self.at.is_multiple_of(WHITE_SEGMENT) && self.at > 0) {
+                self.place(per);
+            }
+            let n = (m - done).min((WHITE_SEGMENT - self.at % WHITE_SEGMENT) as usize);
+            for (i, rng) in self.rngs.iter_mut().enumerate() {
+                match lp_draws[i] {
+                    0 => rng.fill(&mut eps[i][done..done + n]),
+                    d => rng.fill(&mut lp[i][done * d..(done + n) * d]),
+                }
+            }
+            self.at += n as u64;
+            done += n;
+        }
+        for (i, d) in lp_draws.into_iter().enumerate() {
+            if d > 0 {
+                eps[i][..m].fill(0.0);
+            }
+        }
+    }
 }
 
 impl RandomSource {
+    /// The white noise of the streams keyed `white_keys` (per axis,
+    /// [`crate::stream::key`] of [`crate::stream::Process::WhiteNoise`]), the slow noise
+    /// `slow`, `lp_draws` as [`RandomSource::lp_draws`].
     pub(crate) fn new(
-        rngs: [NormalStream; 3],
+        white_keys: [u64; 3],
         slow: Option<[SlowAxis; 3]>,
         lp_draws: [usize; 3],
     ) -> RandomSource {
         RandomSource {
-            rngs: Box::new(rngs),
+            white: Box::new(WhiteStreams::new(white_keys)),
             slow: slow.map(|axes| {
                 Box::new(SlowAhead {
                     axes,
@@ -49,31 +154,28 @@ impl RandomSource {
                 })
             }),
             lp_draws,
-            white: [true; 3],
         }
     }
 
-    /// Splits the source in two that together draw what it draws, each stream from
-    /// exactly one of them: the first draws the slow noise and the white noise of the axes
-    /// in `first`, the second the white noise of the others. Each stream is consumed in the
-    /// same order as before, so the draws are the same numbers.
-    pub(crate) fn split(self, first: [bool; 3]) -> (RandomSource, RandomSource) {
-        let second = RandomSource {
-            rngs: self.rngs.clone(),
+    /// A source of the same white noise and no slow noise, at the same sample: for a
+    /// thread that draws some of the white noise's segments while another draws the rest.
+    pub(crate) fn white_only(&self) -> RandomSource {
+        RandomSource {
+            white: self.white.clone(),
             slow: None,
             lp_draws: self.lp_draws,
-            white: [0, 1, 2].map(|i| self.white[i] && !first[i]),
-        };
-        let first = RandomSource {
-            white: [0, 1, 2].map(|i| self.white[i] && first[i]),
-            ..self
-        };
-        (first, second)
+        }
     }
 
-    /// The axes whose white-noise stream this source draws.
-    pub(crate) fn white_axes(&self) -> [bool; 3] {
-        self.white
+    /// Moves the white noise on to sample `at` without drawing (any sample: segments are
+    /// drawn independently).
+    pub(crate) fn seek_white(&mut self, at: u64) {
+        self.white.seek(at);
+    }
+
+    /// The sample the white noise's next draw is for.
+    pub(crate) fn white_at(&self) -> u64 {
+        self.white.at
     }
 
     /// Whether the source has a slow-noise stage whose every value is zero (no axis has a
@@ -84,17 +186,11 @@ impl RandomSource {
             .is_some_and(|s| s.used == s.values[0].len() && s.all_zero())
     }
 
-    /// [`RandomSource::draw`] of a source whose slow noise is all zeros
-    /// ([`RandomSource::slow_is_zero`]): the white noise, and each slow axis moved on by
-    /// `m` samples, without writing its zeros anywhere.
-    pub(crate) fn draw_white_only(
-        &mut self,
-        eps: [&mut [f64]; 3],
-        lp: &mut [Vec<f64>; 3],
-        m: usize,
-    ) {
-        debug_assert!(self.slow_is_zero());
-        self.draw_white(eps, lp, m);
+    /// Moves each slow axis of a source whose slow noise is all zeros
+    /// ([`RandomSource::slow_is_zero`]) on by `m` samples, without writing its zeros
+    /// anywhere.
+    pub(crate) fn skip_zero_slow(&mut self, m: usize) {
+        debug_assert!(self.slow.is_none() || self.slow_is_zero());
         if let Some(slow) = self.slow.as_mut() {
             for a in slow.axes.iter_mut() {
                 a.skip(m);
@@ -102,19 +198,17 @@ impl RandomSource {
         }
     }
 
-    /// What drawing costs per sample on each axis's white-noise stream and on the slow
-    /// noise, in instructions (callgrind on x86-64 with AVX2: ≈ 14 per normal drawn and
-    /// stored by the four-lane generator, 2026-12-23, against 42 before; ≈ 15 per sample
-    /// for an axis's slow-noise interpolation and ≈ 60 per slow-term update, 2026-12-21).
-    /// A guide for dividing the work between threads, nothing more.
-    pub(crate) fn costs(&self) -> ([f64; 3], f64) {
-        let white = [0, 1, 2].map(|i| 14.0 * self.lp_draws[i].max(1) as f64);
+    /// What drawing costs per sample, in ns: the white noise of the three axes and the
+    /// slow noise ([`WHITE_NS_PER_DRAW`], [`SLOW_NS_PER_SAMPLE`]). A guide for dividing the
+    /// work between threads, nothing more.
+    pub(crate) fn costs_ns(&self) -> (f64, f64) {
+        let white = self
+            .lp_draws
+            .iter()
+            .map(|&d| WHITE_NS_PER_DRAW * d.max(1) as f64)
+            .sum();
         let slow = self.slow.as_ref().map_or(0.0, |s| {
-            s.axes
-                .iter()
-                .filter(|a| a.is_active())
-                .map(|a| 15.0 + 60.0 * a.draws_per_sample())
-                .sum()
+            SLOW_NS_PER_SAMPLE * s.axes.iter().filter(|a| a.is_active()).count() as f64
         });
         (white, slow)
     }
@@ -166,10 +260,10 @@ impl RandomSource {
         self.lp_draws
     }
 
-    /// The next `m` samples' random inputs: per axis it draws, `m` standard normals into
+    /// The next `m` samples' random inputs: per axis, `m` standard normals into
     /// `eps[i]` (zeros on a low-pass axis, whose `m·d` draws go to `lp[i]`), and, when it
-    /// has the slow noise, `m` slow-noise values into `sx[i]`; the other axes' slices are
-    /// left as they are. Slices are at least `m` long.
+    /// has the slow noise, `m` slow-noise values into `sx[i]` (else `sx` is left as it
+    /// is). Slices are at least `m` long.
     pub(crate) fn draw(
         &mut self,
         eps: [&mut [f64]; 3],
@@ -178,26 +272,20 @@ impl RandomSource {
         m: usize,
     ) {
         self.draw_white(eps, lp, m);
+        self.draw_slow(sx, m);
+    }
+
+    /// The slow-noise part of [`RandomSource::draw`]: `m` values per axis into `sx`, when
+    /// the source has the slow noise.
+    pub(crate) fn draw_slow(&mut self, sx: [&mut [f64]; 3], m: usize) {
         if let Some(slow) = self.slow.as_mut() {
             slow.take(sx, m);
         }
     }
 
     /// The white-noise part of [`RandomSource::draw`].
-    fn draw_white(&mut self, eps: [&mut [f64]; 3], lp: &mut [Vec<f64>; 3], m: usize) {
-        for (i, (rng, buf)) in self.rngs.iter_mut().zip(eps).enumerate() {
-            if !self.white[i] {
-                continue;
-            }
-            match self.lp_draws[i] {
-                0 => rng.fill(&mut buf[..m]),
-                d => {
-                    lp[i].resize(m * d, 0.0);
-                    rng.fill(&mut lp[i]);
-                    buf[..m].fill(0.0);
-                }
-            }
-        }
+    pub(crate) fn draw_white(&mut self, eps: [&mut [f64]; 3], lp: &mut [Vec<f64>; 3], m: usize) {
+        self.white.draw(eps, lp, self.lp_draws, m);
     }
 }
 
@@ -323,11 +411,34 @@ pub(crate) enum Randoms {
     Taken,
 }
 
-/// What a drawing thread computes for each chunk: `(eps, sx, lp, m)` as
+/// What a drawing thread computes for each chunk: `(eps, sx, lp, m, white)` as
 /// [`RandomSource::draw`] fills them (the full chain's thread goes on to put the model
-/// output in `sx`).
+/// output in `sx`). With `white` false the chunk's white noise is the consumer's to draw
+/// ([`Share`]): the producer moves its white noise on by `m` samples and fills only `sx`
+/// (nothing, and `eps` and `sx` are empty, when the chunks carry no `sx`).
 pub(crate) type Producer =
-    Box<dyn FnMut([&mut [f64]; 3], [&mut [f64]; 3], &mut [Vec<f64>; 3], usize) + Send>;
+    Box<dyn FnMut([&mut [f64]; 3], [&mut [f64]; 3], &mut [Vec<f64>; 3], usize, bool) + Send>;
+
+/// The consumer's part of the white noise when a drawing thread runs: it draws the white
+/// noise of `per_eight` chunks in every eight ([`Share::is_consumers`]) itself, from
+/// `source`, a [`RandomSource::white_only`] of the run's. The white noise's segments are
+/// drawn independently ([`crate::stream::segment_key`]), so who draws which changes no
+/// bit.
+pub(crate) struct Share {
+    /// Chunks in every eight whose white noise the consumer draws (1 … 8).
+    pub(crate) per_eight: u32,
+    /// The consumer's source of white noise.
+    pub(crate) source: RandomSource,
+}
+
+impl Share {
+    /// Whether chunk `c`'s white noise is the consumer's: the `per_eight` chunks of each
+    /// eight spread evenly (c mod 8 = r where ⌊(r+1)·k/8⌋ > ⌊r·k/8⌋).
+    fn is_consumers(per_eight: u32, c: u64) -> bool {
+        let r = (c % 8) as u32;
+        (r + 1) * per_eight / 8 > r * per_eight / 8
+    }
+}
 
 /// The consumer's end of a drawing thread.
 pub(crate) struct Ahead {
@@ -343,26 +454,37 @@ pub(crate) struct Ahead {
     /// The slow noise is zero throughout and the thread leaves it out
     /// ([`Ahead::with_zero_slow`]).
     zero_slow: bool,
-    /// The axes whose white noise the thread draws.
-    white: [bool; 3],
-    /// The rest of the white noise, drawn by the consumer in line.
-    local: Option<Box<RandomSource>>,
+    /// The run's length, in samples.
+    total: u64,
+    /// The index of the next chunk to take.
+    next: u64,
+    /// The consumer's part of the white noise (`None`: the thread draws it all).
+    share: Option<Box<Share>>,
+    /// `cur` is the consumer's own buffer (a chunk the thread did not send), to be kept
+    /// as `spare` rather than handed back.
+    cur_own: bool,
+    spare: Chunk,
 }
 
 impl Ahead {
     /// Starts a thread that runs `produce` over the next `total` samples, a chunk of
     /// [`AHEAD_CHUNK`] at a time, ahead of the consumer; `lp_draws` as
     /// [`RandomSource::lp_draws`], `sx` whether `produce` fills `sx`, `modelled` whether it
-    /// puts the model output there (not the slow noise); `local`, when given, draws in line
-    /// the white noise of the axes `produce` leaves out.
+    /// puts the model output there (not the slow noise); `share`, when given, the white
+    /// noise of the chunks the consumer draws itself (then `produce` is called for those
+    /// with `white` false, and, when the chunks carry no `sx`, they are not sent).
     pub(crate) fn start(
         total: u64,
         lp_draws: [usize; 3],
         sx: bool,
         modelled: bool,
-        local: Option<RandomSource>,
+        share: Option<Share>,
         mut produce: Producer,
     ) -> Ahead {
+        debug_assert!(share
+            .as_ref()
+            .is_none_or(|s| (1..=8).contains(&s.per_eight)));
+        let per_eight = share.as_ref().map_or(0, |s| s.per_eight);
         let (full_tx, full) = sync_channel::<Chunk>(AHEAD_DEPTH);
         let (empty, empty_rx) = channel::<Chunk>();
         for _ in 0..=AHEAD_DEPTH {
@@ -372,32 +494,44 @@ impl Ahead {
             .name("accelsim-draws".into())
             .spawn(move || {
                 let mut left = total;
+                let mut lp_none: [Vec<f64>; 3] = Default::default();
                 // Ends at the run's end, or when the simulator is gone (its channels closed).
-                while left > 0 {
-                    let Ok(mut c) = recv_polling(&empty_rx) else {
+                for c in 0.. {
+                    if left == 0 {
+                        break;
+                    }
+                    let m = left.min(AHEAD_CHUNK as u64) as usize;
+                    left -= m as u64;
+                    let white = !Share::is_consumers(per_eight, c);
+                    if !white && !sx {
+                        // Nothing of this chunk for the consumer: only move on.
+                        produce(
+                            [&mut [], &mut [], &mut []],
+                            [&mut [], &mut [], &mut []],
+                            &mut lp_none,
+                            m,
+                            false,
+                        );
+                        continue;
+                    }
+                    let Ok(mut chunk) = recv_polling(&empty_rx) else {
                         break;
                     };
-                    let m = left.min(AHEAD_CHUNK as u64) as usize;
                     for i in 0..3 {
-                        c.eps[i].resize(m, 0.0);
-                        c.sx[i].resize(if sx { m } else { 0 }, 0.0);
+                        chunk.eps[i].resize(if white { m } else { 0 }, 0.0);
+                        chunk.sx[i].resize(if sx { m } else { 0 }, 0.0);
                     }
-                    let Chunk { eps, sx, lp, .. } = &mut c;
+                    let Chunk { eps, sx, lp, .. } = &mut chunk;
                     let [e0, e1, e2] = eps;
                     let [s0, s1, s2] = sx;
-                    produce([e0, e1, e2], [s0, s1, s2], lp, m);
-                    c.len = m;
-                    left -= m as u64;
-                    if full_tx.send(c).is_err() {
+                    produce([e0, e1, e2], [s0, s1, s2], lp, m, white);
+                    chunk.len = m;
+                    if full_tx.send(chunk).is_err() {
                         break;
                     }
                 }
             })
             .expect("the operating system refused a thread for the random draws");
-        let white = match &local {
-            Some(l) => l.white_axes().map(|x| !x),
-            None => [true; 3],
-        };
         Ahead {
             full: Mutex::new(full),
             empty,
@@ -407,8 +541,11 @@ impl Ahead {
             slow: sx,
             modelled,
             zero_slow: false,
-            white,
-            local: local.map(Box::new),
+            total,
+            next: 0,
+            share: share.map(Box::new),
+            cur_own: false,
+            spare: Chunk::default(),
         }
     }
 
@@ -452,9 +589,7 @@ impl Ahead {
             let (a, b) = (self.at, self.at + n);
             self.copy_lp(lp, done, n);
             for i in 0..3 {
-                if self.white[i] {
-                    eps[i][done..done + n].copy_from_slice(&self.cur.eps[i][a..b]);
-                }
+                eps[i][done..done + n].copy_from_slice(&self.cur.eps[i][a..b]);
                 if self.slow {
                     sx[i][done..done + n].copy_from_slice(&self.cur.sx[i][a..b]);
                 }
@@ -462,7 +597,6 @@ impl Ahead {
             self.at = b;
             done += n;
         }
-        draw_local(&mut self.local, eps, lp, m);
     }
 
     /// Sizes `lp` for `m` samples' low-pass draws.
@@ -473,14 +607,12 @@ impl Ahead {
     }
 
     /// The low-pass draws of the current chunk's next `n` samples into `lp` from sample
-    /// `done` on, on the axes the thread draws (`lp` already sized for the whole take).
+    /// `done` on (`lp` already sized for the whole take).
     fn copy_lp(&self, lp: &mut [Vec<f64>; 3], done: usize, n: usize) {
         let (a, b) = (self.at, self.at + n);
         for (i, v) in lp.iter_mut().enumerate() {
             let d = self.lp_draws[i];
-            if self.white[i] {
-                v[done * d..(done + n) * d].copy_from_slice(&self.cur.lp[i][a * d..b * d]);
-            }
+            v[done * d..(done + n) * d].copy_from_slice(&self.cur.lp[i][a * d..b * d]);
         }
     }
 
@@ -523,43 +655,136 @@ impl Ahead {
             let [s0, s1, s2] = fallback.1;
             [&mut s0[..m], &mut s1[..m], &mut s2[..m]]
         };
-        let [e0, e1, e2] = eps;
-        draw_local(&mut self.local, [&mut *e0, &mut *e1, &mut *e2], lp, m);
-        ([e0, e1, e2], sx)
+        (eps, sx)
     }
 
-    /// Hands the used chunk back to the thread and takes the next one.
+    /// Hands the used chunk back to the thread (or keeps it, when it was the consumer's
+    /// own) and takes the next one: from the thread, or, for a chunk whose white noise is
+    /// the consumer's and that carries nothing else, the consumer's own buffer; the
+    /// consumer then draws that chunk's white noise into it.
     fn next_chunk(&mut self) {
-        let next = recv_polling(
-            self.full
-                .get_mut()
-                .expect("never locked, so never poisoned"),
-        )
-        .expect("the random-draw thread ended before the run did");
+        let c = self.next;
+        self.next += 1;
+        let mine = self
+            .share
+            .as_ref()
+            .is_some_and(|s| Share::is_consumers(s.per_eight, c));
+        let (mut next, own) = if mine && !self.slow {
+            let m = (self.total - c * AHEAD_CHUNK as u64).min(AHEAD_CHUNK as u64) as usize;
+            let mut spare = std::mem::take(&mut self.spare);
+            spare.len = m;
+            (spare, true)
+        } else {
+            let next = recv_polling(
+                self.full
+                    .get_mut()
+                    .expect("never locked, so never poisoned"),
+            )
+            .expect("the random-draw thread ended before the run did");
+            (next, false)
+        };
+        if mine {
+            let share = self.share.as_mut().expect("a share");
+            let m = next.len;
+            share.source.seek_white(c * AHEAD_CHUNK as u64);
+            let Chunk { eps, lp, .. } = &mut next;
+            for e in eps.iter_mut() {
+                e.resize(m, 0.0);
+            }
+            let [e0, e1, e2] = eps;
+            share.source.draw_white([e0, e1, e2], lp, m);
+        }
         let used = std::mem::replace(&mut self.cur, next);
-        // The thread may have finished the run's draws and gone.
-        let _ = self.empty.send(used);
+        if std::mem::replace(&mut self.cur_own, own) {
+            self.spare = used;
+        } else {
+            // The thread may have finished the run's draws and gone.
+            let _ = self.empty.send(used);
+        }
         self.at = 0;
-    }
-}
-
-/// The white noise of the axes a drawing thread leaves out ([`Ahead`]'s `local`), drawn in
-/// line into `eps` and `lp` (nothing when the thread draws every axis). A function of the
-/// field, not a method, so that `eps` may be the chunk's own memory.
-fn draw_local(
-    local: &mut Option<Box<RandomSource>>,
-    eps: [&mut [f64]; 3],
-    lp: &mut [Vec<f64>; 3],
-    m: usize,
-) {
-    if let Some(local) = local.as_mut() {
-        local.draw(eps, [&mut [], &mut [], &mut []], lp, m);
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `m` samples of white noise from `src`, per axis (low-pass axes' draws in `lp`).
+    fn white(src: &mut RandomSource, m: usize) -> ([Vec<f64>; 3], [Vec<f64>; 3]) {
+        let mut eps: [Vec<f64>; 3] = Default::default();
+        let mut lp: [Vec<f64>; 3] = Default::default();
+        for e in eps.iter_mut() {
+            e.resize(m, f64::NAN);
+        }
+        let [e0, e1, e2] = &mut eps;
+        src.draw_white([e0, e1, e2], &mut lp, m);
+        (eps, lp)
+    }
+
+    #[test]
+    fn white_noise_is_drawn_segment_by_segment_from_the_segments_own_streams() {
+        let keys = [11, 22, 33];
+        let seg = WHITE_SEGMENT as usize;
+        // Axis 1 low-pass with 3 draws per sample.
+        let lp_draws = [0, 3, 0];
+        let mut whole = RandomSource::new(keys, None, lp_draws);
+        let (eps, lp) = white(&mut whole, 3 * seg + 400);
+        // Segment k of axis i is the stream of segment_key(key_i, k) from its start.
+        for k in 0..4 {
+            let n = (3 * seg + 400 - k * seg).min(seg);
+            let mut want = vec![0.0; n];
+            NormalStream::from_key(segment_key(keys[0], k as u64)).fill(&mut want);
+            assert_eq!(
+                eps[0][k * seg..k * seg + n],
+                want[..],
+                "axis 0, segment {k}"
+            );
+            let mut want = vec![0.0; 3 * n];
+            NormalStream::from_key(segment_key(keys[1], k as u64)).fill(&mut want);
+            assert_eq!(
+                lp[1][3 * k * seg..3 * (k * seg + n)],
+                want[..],
+                "axis 1, segment {k}"
+            );
+            assert!(eps[1][k * seg..k * seg + n].iter().all(|&e| e == 0.0));
+        }
+        // The first segment is the axis's stream as it was before segments.
+        let mut first = vec![0.0; seg];
+        NormalStream::from_key(keys[2]).fill(&mut first);
+        assert_eq!(eps[2][..seg], first[..]);
+        // Drawn in pieces, with seeks over parts drawn by another source (into a segment's
+        // middle too), each sample is the same bits.
+        let mut a = RandomSource::new(keys, None, lp_draws);
+        let mut b = a.white_only();
+        let mut got: Vec<f64> = Vec::new();
+        let mut at = 0;
+        for (k, m) in [5usize, 4000, 91, 300, 7000, 799].into_iter().enumerate() {
+            let src = if k % 2 == 0 { &mut a } else { &mut b };
+            src.seek_white(at as u64);
+            let (e, l) = white(src, m);
+            assert_eq!(e[0][..], eps[0][at..at + m], "piece {k}, axis 0");
+            assert_eq!(l[1][..], lp[1][3 * at..3 * (at + m)], "piece {k}, axis 1");
+            got.extend_from_slice(&e[2]);
+            at += m;
+        }
+        assert_eq!(got[..], eps[2][..at]);
+    }
+
+    #[test]
+    fn the_consumers_chunks_are_spread_evenly() {
+        for k in 0..=8u32 {
+            let mine: Vec<u64> = (0..8).filter(|&c| Share::is_consumers(k, c)).collect();
+            assert_eq!(mine.len(), k as usize, "{k} of eight");
+            // Spread: no two gaps between the consumer's chunks differ by more than one.
+            if k >= 2 {
+                let gaps: Vec<u64> = mine.windows(2).map(|w| w[1] - w[0]).collect();
+                let (lo, hi) = (gaps.iter().min().unwrap(), gaps.iter().max().unwrap());
+                assert!(hi - lo <= 1, "{k}: {mine:?}");
+            }
+            // And the same in every eight.
+            assert!((0..64).all(|c| Share::is_consumers(k, c) == Share::is_consumers(k, c % 8)));
+        }
+    }
 
     #[test]
     fn recv_polling_gives_every_value_in_order_then_the_end() {

@@ -3,6 +3,9 @@
 //!
 //! # The stream format (value-stability contract)
 //!
+//! A simulation's white noise takes a [`NormalStream`] per axis and segment of 4096 samples,
+//! keyed by [`crate::stream::segment_key`] from the axis's key (`signal::draws`).
+//!
 //! A [`NormalStream`] for the stream key k ([`crate::stream::key`]) holds four Xoshiro256++
 //! generators (Blackman & Vigna, ACM TOMS 47(4), 2021), the *lanes*. Lane l (0 … 3) starts
 //! from the words 4l … 4l + 3 of the SplitMix64 sequence seeded with k (Steele, Lea &

@@ -20,10 +20,9 @@ use nalgebra::Vector3;
 use crate::model::equations::{eq3, evaluate, ModelForm, Prepared};
 use crate::model::part::Part;
 use crate::signal::chain::{clamp_fast, Filter, Temperature};
-use crate::signal::draws::{Ahead, Producer, RandomSource, Randoms};
+use crate::signal::draws::{Ahead, Producer, RandomSource, Randoms, Share};
 use crate::signal::lowpass::LowPass;
 use crate::signal::noise::{turn_on_bias, SlowAxis, SlowNoise};
-use crate::signal::normals::NormalStream;
 use crate::signal::onepole;
 use crate::signal::wide::triplet;
 use crate::stream::Process;
@@ -180,7 +179,7 @@ impl<S: Scenario> Simulator<S> {
             return Err(SimError::TooLong(n));
         }
         let rngs = [0, 1, 2].map(|axis| {
-            NormalStream::new(config.seed, config.part_index, axis, Process::WhiteNoise)
+            crate::stream::key(config.seed, config.part_index, axis, Process::WhiteNoise)
         });
         let sigma = Vector3::from_fn(|i, _| {
             if config.noise {
@@ -241,8 +240,8 @@ impl<S: Scenario> Simulator<S> {
                 Ahead::start(self.total, lp_draws, true, true, None, produce)
             }
             (full, _) => {
-                let ahead = balanced_white_axes(&src, full.is_some());
-                noise_ahead(src, ahead, self.total, full.is_some())
+                let share = consumer_share(&src, full.is_some());
+                noise_ahead(src, share, self.total, full.is_some())
             }
         };
         self.randoms = Randoms::Ahead(Box::new(ahead));
@@ -897,7 +896,8 @@ fn modelled_inputs<S: Scenario + Send + 'static>(
 ) -> Producer {
     let mut cond = Box::<Conditions>::default();
     let mut start = 0u64;
-    Box::new(move |[e0, e1, e2], [s0, s1, s2], lp, m| {
+    Box::new(move |[e0, e1, e2], [s0, s1, s2], lp, m, white| {
+        debug_assert!(white, "the model's thread draws all the white noise");
         let d = src.lp_draws();
         for (i, v) in lp.iter_mut().enumerate() {
             v.resize(m * d[i], 0.0);
@@ -926,49 +926,74 @@ fn modelled_inputs<S: Scenario + Send + 'static>(
 }
 
 /// The drawing thread of [`AheadWork::Noise`] for a run of `total` samples: the slow noise
-/// and the white noise of the axes in `ahead`; the other axes' white noise is drawn in line
-/// by the consumer. `slow` whether the run has the slow-noise stage (the full chain); slow
-/// noise that is zero throughout ([`RandomSource::slow_is_zero`]) the thread only moves
-/// on, and the consumer takes zeros for it ([`Ahead::with_zero_slow`]).
-fn noise_ahead(src: RandomSource, ahead: [bool; 3], total: u64, slow: bool) -> Ahead {
+/// and the white noise of the chunks that are not the consumer's (`per_eight` in each
+/// eight, [`Share`], drawn by the consumer in line). `slow` whether the run has the
+/// slow-noise stage (the full chain); slow noise that is zero throughout
+/// ([`RandomSource::slow_is_zero`]) the thread only moves on, and the consumer takes zeros
+/// for it ([`Ahead::with_zero_slow`]).
+fn noise_ahead(mut src: RandomSource, per_eight: u32, total: u64, slow: bool) -> Ahead {
     let lp_draws = src.lp_draws();
     // Slow noise that is zero throughout is left out of the chunks: the consumer takes a
     // block of zeros instead (the same values, none written or read across threads).
     let zero_slow = slow && src.slow_is_zero();
-    let (mut src, local) = if ahead == [true; 3] {
-        (src, None)
-    } else {
-        let (a, l) = src.split(ahead);
-        (a, Some(l))
-    };
+    let share = (per_eight > 0).then(|| Share {
+        per_eight,
+        source: src.white_only(),
+    });
     if zero_slow {
-        let produce: Producer = Box::new(move |e, _, l, m| src.draw_white_only(e, l, m));
-        return Ahead::start(total, lp_draws, false, false, local, produce).with_zero_slow();
+        let produce: Producer = Box::new(move |e, _, l, m, white| {
+            if white {
+                src.draw_white(e, l, m);
+            } else {
+                src.seek_white(src.white_at() + m as u64);
+            }
+            src.skip_zero_slow(m);
+        });
+        return Ahead::start(total, lp_draws, false, false, share, produce).with_zero_slow();
     }
-    let produce: Producer = Box::new(move |e, s, l, m| src.draw(e, s, l, m));
-    Ahead::start(total, lp_draws, slow, false, local, produce)
+    let produce: Producer = Box::new(move |e, s, l, m, white| {
+        if white {
+            src.draw_white(e, l, m);
+        } else {
+            src.seek_white(src.white_at() + m as u64);
+        }
+        src.draw_slow(s, m);
+    });
+    Ahead::start(total, lp_draws, slow, false, share, produce)
 }
 
-/// With [`AheadWork::Noise`]: the axes whose white noise the drawing thread takes (beside
-/// all the slow noise), the first k axes with k chosen so that the two threads' shares of
-/// the work, by [`RandomSource::costs`] and an estimate of the rest of the chain on the
-/// calling thread (≈ 120 instructions per sample for the full chain, with its output
-/// written; ≈ 20 for the ideal sensor's), are as even as they can be. Only the division of
-/// the work depends on it, never the samples.
-fn balanced_white_axes(src: &RandomSource, full: bool) -> [bool; 3] {
-    let (white, slow) = src.costs();
-    let rest = if full { 120.0 } else { 20.0 };
-    let total: f64 = white.iter().sum();
-    let mut best = (f64::INFINITY, 3);
-    for k in (0..=3).rev() {
-        let ahead: f64 = slow + white[..k].iter().sum::<f64>();
-        let here = rest + total - white[..k].iter().sum::<f64>();
+/// The per-machine guide to the work beside the draws on the consumer's side, per sample,
+/// in ns: the full chain's (its fastest-bench cost less its draws' on the fourth
+/// development machine, 8.4 − 5.7 ns, 2026-12-24) or the ideal sensor's (≈ 0.7 ns), and
+/// ≈ 1 ns for putting the sample in its output (the NPY rows, 14 % of the simulating
+/// thread's profile samples at 2 threads).
+const REST_NS: (f64, f64) = (2.7 + 1.0, 0.7 + 1.0);
+
+/// What the drawing thread's work costs against the same work on one thread: its normals
+/// took 1.6× the profile samples with two threads (it writes the lines the consumer has
+/// just read), and of the consumer's shares 0 … 4 of eight, 2 was the fastest for the
+/// default ADXL335 run to /dev/null, which this factor picks (docs/BENCHMARKS.md, 2026-12-25).
+const AHEAD_COST_FACTOR: f64 = 1.3;
+
+/// With [`AheadWork::Noise`]: how many chunks in each eight the consumer draws the white
+/// noise of itself ([`Share`]; 0: none, the drawing thread takes all of it beside all the
+/// slow noise), chosen so that the two threads' shares of the work, by
+/// [`RandomSource::costs_ns`], [`REST_NS`] and [`AHEAD_COST_FACTOR`], are as even as they
+/// can be. Only the division of the work depends on it, never the samples.
+fn consumer_share(src: &RandomSource, full: bool) -> u32 {
+    let (white, slow) = src.costs_ns();
+    let rest = if full { REST_NS.0 } else { REST_NS.1 };
+    let mut best = (f64::INFINITY, 0);
+    for k in 0..=8u32 {
+        let f = f64::from(k) / 8.0;
+        let ahead = AHEAD_COST_FACTOR * (slow + (1.0 - f) * white);
+        let here = rest + f * white;
         let worse = ahead.max(here);
         if worse < best.0 {
             best = (worse, k);
         }
     }
-    [0, 1, 2].map(|i| i < best.1)
+    best.1
 }
 
 /// Each axis's slow noise ([`SlowAxis`]; zero on absent axes and with the stage off).
@@ -1360,20 +1385,19 @@ mod tests {
             let got = bits(&collect(ahead, chunk));
             assert!(got == want, "anti-alias {anti_alias}, chunk {chunk}");
         }
-        // Each division of the white noise between the threads (the balance takes all
-        // three axes ahead for this part).
-        for ahead in [
-            [true, false, false],
-            [true, true, false],
-            [false, false, false],
-        ] {
+        // Divisions of the white noise between the threads other than the balance's:
+        // the consumer's own chunks then carry nothing from the thread.
+        for per_eight in [0, 1, 3, 8] {
             let mut s = make(None);
             let Randoms::Inline(src) = std::mem::replace(&mut s.randoms, Randoms::Taken) else {
                 unreachable!("not drawn ahead")
             };
-            s.randoms = Randoms::Ahead(Box::new(noise_ahead(src, ahead, s.total, true)));
+            s.randoms = Randoms::Ahead(Box::new(noise_ahead(src, per_eight, s.total, true)));
             let got = bits(&collect(s, 777));
-            assert!(got == want, "anti-alias {anti_alias}, ahead {ahead:?}");
+            assert!(
+                got == want,
+                "anti-alias {anti_alias}, consumer's share {per_eight}/8"
+            );
         }
     }
 
@@ -1436,21 +1460,29 @@ mod tests {
 
     #[test]
     fn every_division_of_the_white_noise_between_threads_gives_the_same_bits() {
-        // The drawing thread takes the slow noise and any subset of the axes' white noise
-        // (the consumer draws the rest in line): all eight subsets, with and without the
-        // 4-pole anti-alias filter (several draws per sample on its axes), chunks that
-        // straddle the thread's chunks.
+        // The drawing thread takes the slow noise and the white noise of all but the
+        // consumer's chunks (the consumer draws those in line, from their own segments'
+        // streams): every share 0 … 8 of eight, with and without the 4-pole anti-alias
+        // filter (several draws per sample on its axes), the caller's chunks straddling
+        // the thread's (40 000 and 777 samples), and a run that ends inside a chunk.
         for anti_alias in [false, true] {
             let want = bits(&collect(long_full(70.0, anti_alias, None), 4096));
-            for mask in 0..8u8 {
-                let ahead = [0, 1, 2].map(|i| mask & (1 << i) != 0);
-                let mut s = long_full(70.0, anti_alias, None);
-                let Randoms::Inline(src) = std::mem::replace(&mut s.randoms, Randoms::Taken) else {
-                    unreachable!()
-                };
-                s.randoms = Randoms::Ahead(Box::new(noise_ahead(src, ahead, s.total, true)));
-                let got = bits(&collect(s, 40_000));
-                assert!(got == want, "anti-alias {anti_alias}, ahead {ahead:?}");
+            assert!(!want.len().is_multiple_of(crate::signal::draws::AHEAD_CHUNK));
+            for per_eight in 0..=8 {
+                for chunk in [40_000, 777] {
+                    let mut s = long_full(70.0, anti_alias, None);
+                    let Randoms::Inline(src) = std::mem::replace(&mut s.randoms, Randoms::Taken)
+                    else {
+                        unreachable!()
+                    };
+                    s.randoms =
+                        Randoms::Ahead(Box::new(noise_ahead(src, per_eight, s.total, true)));
+                    let got = bits(&collect(s, chunk));
+                    assert!(
+                        got == want,
+                        "anti-alias {anti_alias}, consumer's share {per_eight}/8, chunk {chunk}"
+                    );
+                }
             }
         }
     }

@@ -232,21 +232,26 @@ const PINNED_FULL_CHAIN: [(usize, [u64; 3]); 7] = [
     ), // -2.7521792289756473, -0.029819041934163855, 7.144221940403632
 ];
 
+/// Asserts that `got[i]` has the bits of each pin `(i, bits)`; `chunk` names the read.
+fn assert_pinned(got: &[Sample], pins: &[(usize, [u64; 3])], chunk: usize) {
+    for &(i, pin) in pins {
+        let s = got[i];
+        assert_eq!(
+            s.map(f64::to_bits),
+            pin,
+            "sample {i} (chunk {chunk}): got {s:?}, pinned {:?}",
+            pin.map(f64::from_bits)
+        );
+    }
+}
+
 #[test]
 fn samples_of_a_seeded_full_chain_run_are_pinned() {
     // As above at 1 kHz, with every stage on; read in chunks of 40 (whole groups of eight
     // after the first), 3 and 1 (every sample through the one-at-a-time code).
     for chunk in [40, 3, 1] {
         let got = seeded_run_with(chunk, accelsim::signal::sim::Chain::full(), 1000.0, 40);
-        for (i, pin) in PINNED_FULL_CHAIN {
-            let s = got[i];
-            assert_eq!(
-                s.map(f64::to_bits),
-                pin,
-                "sample {i} (chunk {chunk}): got {s:?}, pinned {:?}",
-                pin.map(f64::from_bits)
-            );
-        }
+        assert_pinned(&got, &PINNED_FULL_CHAIN, chunk);
     }
 }
 
@@ -280,14 +285,6 @@ fn samples_at_the_white_noises_segment_boundaries_are_pinned() {
     // Read in chunks of 1000 (across the boundaries) and 4096 (on them).
     for chunk in [1000, 4096] {
         let got = seeded_run_with(chunk, Default::default(), 10_000.0, 8193);
-        for (i, pin) in PINNED_SEGMENTS {
-            let s = got[i];
-            assert_eq!(
-                s.map(f64::to_bits),
-                pin,
-                "sample {i} (chunk {chunk}): got {s:?}, pinned {:?}",
-                pin.map(f64::from_bits)
-            );
-        }
+        assert_pinned(&got, &PINNED_SEGMENTS, chunk);
     }
 }

@@ -10,7 +10,7 @@
 //! (with [`crate::signal::sim::AheadWork::Noise`]) or both (`Model`) in chunks of 4096
 //! samples passed through a queue of three, while the calling thread runs the filters,
 //! saturation and output. With `Noise` the calling thread also draws the white noise of
-//! some chunks itself ([`Share`]), to even the two threads' work: the white noise is drawn
+//! some chunks itself (`Share`), to even the two threads' work: the white noise is drawn
 //! in segments of [`WHITE_SEGMENT`] samples, each from a stream of its own
 //! ([`segment_key`]), so a chunk's white noise does not depend on who drew the chunks
 //! before it. Every other stream is consumed in the same order either way, so the samples

@@ -1459,6 +1459,30 @@ mod tests {
     }
 
     #[test]
+    fn the_balance_gives_the_shares_the_docs_quote() {
+        // CHANGELOG and docs/BENCHMARKS.md quote these: 2 of eight for the catalog's
+        // ADXL335 (no slow term), 5 with instability and random walk on every axis.
+        let share = |s: &Simulator<Still>| match &s.randoms {
+            Randoms::Inline(src) => consumer_share(src, s.full.is_some()),
+            _ => unreachable!("not drawn ahead"),
+        };
+        let p = derive(
+            &crate::spec::catalog::get("adxl335").unwrap().unwrap(),
+            Convention::Datasheet,
+        );
+        let cfg = SimConfig {
+            rate_hz: 1000.0,
+            duration_s: 1.0,
+            chain: Chain::full(),
+            ..SimConfig::default()
+        };
+        let still = Still::new(Orientation::default(), 9.81);
+        let plain = Simulator::new(Part::new(&p, Instance::Typical), still, cfg).unwrap();
+        assert_eq!(share(&plain), 2);
+        assert_eq!(share(&long_full(1.0, false, None)), 5);
+    }
+
+    #[test]
     fn every_division_of_the_white_noise_between_threads_gives_the_same_bits() {
         // The drawing thread takes the slow noise and the white noise of all but the
         // consumer's chunks (the consumer draws those in line, from their own segments'

@@ -17,8 +17,8 @@
 #   dd-replace    the same over an existing F.bin (dd truncates it, as a replace frees it)
 #   dd64k-new, dd64k-replace   the same with bs=64k: on the fourth development machine
 #                 (Linux 6.18, a virtual machine) writes of 1 MB into a new file cost the
-#                 kernel 2-8 times as much as writes of 64 KB, so NPY is compared with the
-#                 faster of the two (docs/BENCHMARKS.md)
+#                 kernel 2-8 times as much as writes of 64 KB in some series (not in
+#                 others), so NPY is compared with the faster of the two (docs/BENCHMARKS.md)
 #   csv           ... -o F.csv (replacing; shortest round-trip numbers)
 #   csv-digits6   ... --digits 6 -o F.csv (replacing)
 #   csv1, csv1-digits6   the same with --threads 1

@@ -135,8 +135,10 @@ pub fn segment_key(key: u64, segment: u64) -> u64 {
 
 /// The stream of `process` on `axis` (0, 1, 2) of part number `part` under `seed`.
 ///
-/// The white noise draws its normals from
-/// [`NormalStream`](crate::signal::normals::NormalStream)s of the same keys instead.
+/// A simulation's white noise draws its normals from
+/// [`NormalStream`](crate::signal::normals::NormalStream)s instead, one per segment of
+/// [`WHITE_SEGMENT`] samples, keyed by [`segment_key`] from the key of the same
+/// coordinates.
 pub fn stream(seed: u64, part: u64, axis: usize, process: Process) -> StreamRng {
     StreamRng::seed_from_u64(key(seed, part, axis, process))
 }

@@ -110,8 +110,6 @@ impl WhiteStreams {
                 lp[i].resize(m * d, 0.0);
             }
         }
-        let [e0, e1, e2] = eps;
-        let eps = [e0, e1, e2];
         let mut done = 0;
         while done < m {
             if !self.placed || (self.at.is_multiple_of(WHITE_SEGMENT) && self.at > 0) {
@@ -173,9 +171,21 @@ impl RandomSource {
         self.white.seek(at);
     }
 
-    /// The sample the white noise's next draw is for.
-    pub(crate) fn white_at(&self) -> u64 {
-        self.white.at
+    /// The next `m` samples' white noise into `eps` and `lp` as [`RandomSource::draw_white`]
+    /// when `white`, else moved past without drawing (another source draws them).
+    pub(crate) fn draw_white_or_pass(
+        &mut self,
+        eps: [&mut [f64]; 3],
+        lp: &mut [Vec<f64>; 3],
+        m: usize,
+        white: bool,
+    ) {
+        if white {
+            self.draw_white(eps, lp, m);
+        } else {
+            let at = self.white.at + m as u64;
+            self.white.seek(at);
+        }
     }
 
     /// Whether the source has a slow-noise stage whose every value is zero (no axis has a
@@ -371,6 +381,9 @@ struct Chunk {
 /// a two-thread `simulate` by a fifth (docs/BENCHMARKS.md). A multiple of the consumer's
 /// block ([`BLOCK`], 512), so its blocks never span two chunks.
 pub(crate) const AHEAD_CHUNK: usize = 4096;
+// Every chunk starts a white-noise segment, so a thread that takes over a chunk's white
+// noise starts its segment's stream afresh, with no draws to move past.
+const _: () = assert!((AHEAD_CHUNK as u64).is_multiple_of(WHITE_SEGMENT));
 /// Chunks queued ahead of the consumer.
 const AHEAD_DEPTH: usize = 3;
 /// How long either end of a queue waits for the other by polling before it blocks
@@ -460,9 +473,8 @@ pub(crate) struct Ahead {
     next: u64,
     /// The consumer's part of the white noise (`None`: the thread draws it all).
     share: Option<Box<Share>>,
-    /// `cur` is the consumer's own buffer (a chunk the thread did not send), to be kept
-    /// as `spare` rather than handed back.
-    cur_own: bool,
+    /// The consumer's own buffer for the chunks the thread does not send
+    /// ([`Ahead::own_buffer`]), while `cur` is not one of them.
     spare: Chunk,
 }
 
@@ -544,7 +556,6 @@ impl Ahead {
             total,
             next: 0,
             share: share.map(Box::new),
-            cur_own: false,
             spare: Chunk::default(),
         }
     }
@@ -658,6 +669,19 @@ impl Ahead {
         (eps, sx)
     }
 
+    /// Whether the consumer draws chunk `c`'s white noise itself.
+    fn consumers(&self, c: u64) -> bool {
+        self.share
+            .as_ref()
+            .is_some_and(|s| Share::is_consumers(s.per_eight, c))
+    }
+
+    /// Whether chunk `c` is the consumer's own buffer (its white noise is the consumer's
+    /// and it carries nothing else, so the thread does not send it).
+    fn own_buffer(&self, c: u64) -> bool {
+        !self.slow && self.consumers(c)
+    }
+
     /// Hands the used chunk back to the thread (or keeps it, when it was the consumer's
     /// own) and takes the next one: from the thread, or, for a chunk whose white noise is
     /// the consumer's and that carries nothing else, the consumer's own buffer; the
@@ -665,25 +689,20 @@ impl Ahead {
     fn next_chunk(&mut self) {
         let c = self.next;
         self.next += 1;
-        let mine = self
-            .share
-            .as_ref()
-            .is_some_and(|s| Share::is_consumers(s.per_eight, c));
-        let (mut next, own) = if mine && !self.slow {
+        let mut next = if self.own_buffer(c) {
             let m = (self.total - c * AHEAD_CHUNK as u64).min(AHEAD_CHUNK as u64) as usize;
             let mut spare = std::mem::take(&mut self.spare);
             spare.len = m;
-            (spare, true)
+            spare
         } else {
-            let next = recv_polling(
+            recv_polling(
                 self.full
                     .get_mut()
                     .expect("never locked, so never poisoned"),
             )
-            .expect("the random-draw thread ended before the run did");
-            (next, false)
+            .expect("the random-draw thread ended before the run did")
         };
-        if mine {
+        if self.consumers(c) {
             let share = self.share.as_mut().expect("a share");
             let m = next.len;
             share.source.seek_white(c * AHEAD_CHUNK as u64);
@@ -695,7 +714,7 @@ impl Ahead {
             share.source.draw_white([e0, e1, e2], lp, m);
         }
         let used = std::mem::replace(&mut self.cur, next);
-        if std::mem::replace(&mut self.cur_own, own) {
+        if c > 0 && self.own_buffer(c - 1) {
             self.spare = used;
         } else {
             // The thread may have finished the run's draws and gone.

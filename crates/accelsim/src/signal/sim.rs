@@ -178,7 +178,7 @@ impl<S: Scenario> Simulator<S> {
         if n > 9.007_199_254_740_992e15 {
             return Err(SimError::TooLong(n));
         }
-        let rngs = [0, 1, 2].map(|axis| {
+        let white_keys = [0, 1, 2].map(|axis| {
             crate::stream::key(config.seed, config.part_index, axis, Process::WhiteNoise)
         });
         let sigma = Vector3::from_fn(|i, _| {
@@ -195,11 +195,11 @@ impl<S: Scenario> Simulator<S> {
             .then(|| Box::new(FullChain::new(&part, &config)));
         let randoms = Randoms::Inline(match &full {
             Some(f) => RandomSource::new(
-                rngs,
+                white_keys,
                 Some(slow_axes(&part, &config, &sigma)),
                 [0, 1, 2].map(|i| f.lowpass[i].as_ref().map_or(0, LowPass::draws)),
             ),
-            None => RandomSource::new(rngs, None, [0; 3]),
+            None => RandomSource::new(white_keys, None, [0; 3]),
         });
         Ok(Simulator {
             part,
@@ -942,21 +942,13 @@ fn noise_ahead(mut src: RandomSource, per_eight: u32, total: u64, slow: bool) ->
     });
     if zero_slow {
         let produce: Producer = Box::new(move |e, _, l, m, white| {
-            if white {
-                src.draw_white(e, l, m);
-            } else {
-                src.seek_white(src.white_at() + m as u64);
-            }
+            src.draw_white_or_pass(e, l, m, white);
             src.skip_zero_slow(m);
         });
         return Ahead::start(total, lp_draws, false, false, share, produce).with_zero_slow();
     }
     let produce: Producer = Box::new(move |e, s, l, m, white| {
-        if white {
-            src.draw_white(e, l, m);
-        } else {
-            src.seek_white(src.white_at() + m as u64);
-        }
+        src.draw_white_or_pass(e, l, m, white);
         src.draw_slow(s, m);
     });
     Ahead::start(total, lp_draws, slow, false, share, produce)
@@ -970,8 +962,8 @@ fn noise_ahead(mut src: RandomSource, per_eight: u32, total: u64, slow: bool) ->
 const REST_NS: (f64, f64) = (2.7 + 1.0, 0.7 + 1.0);
 
 /// What the drawing thread's work costs against the same work on one thread: its normals
-/// took 1.6× the profile samples with two threads (it writes the lines the consumer has
-/// just read), and of the consumer's shares 0 … 4 of eight, 2 was the fastest for the
+/// took 1.6× the profile samples with two threads (as writing lines the other core has
+/// just read would make them), and of the consumer's shares 0 … 4 of eight, 2 was the fastest for the
 /// default ADXL335 run to /dev/null, which this factor picks (docs/BENCHMARKS.md, 2026-12-25).
 const AHEAD_COST_FACTOR: f64 = 1.3;
 

@@ -174,7 +174,8 @@ pub struct Args {
     /// simulation); 3 or more: the random numbers and the sensor equation computed ahead on
     /// one, the rest of the simulation on another, the writing on a third. Otherwise (a
     /// pipe, /dev/null), 2 or more: the random numbers computed ahead on a second thread
-    /// (the slow noise, and as much of the white noise as evens the threads' work).
+    /// (the slow noise, and as much of the white noise as evens the threads' work, found
+    /// as the run goes).
     /// The output is the same bytes at any count.
     #[arg(long)]
     threads: Option<usize>,

@@ -10,14 +10,18 @@
 //! (with [`crate::signal::sim::AheadWork::Noise`]) or both (`Model`) in chunks of 4096
 //! samples passed through a queue of three, while the calling thread runs the filters,
 //! saturation and output. With `Noise` the calling thread also draws the white noise of
-//! some chunks itself (`Share`), to even the two threads' work: the white noise is drawn
+//! some chunks itself (`Share`), to even the two threads' work, and the share follows
+//! whichever thread waits for the other during the run: the white noise is drawn
 //! in segments of [`WHITE_SEGMENT`] samples, each from a stream of its own
 //! ([`segment_key`]), so a chunk's white noise does not depend on who drew the chunks
 //! before it. Every other stream is consumed in the same order either way, so the samples
 //! are the same bits at any thread count.
 
-use std::sync::mpsc::{channel, sync_channel, Receiver, RecvError, Sender, TryRecvError};
-use std::sync::Mutex;
+use std::sync::atomic::{AtomicU32, Ordering};
+use std::sync::mpsc::{
+    channel, sync_channel, Receiver, RecvError, Sender, SyncSender, TryRecvError, TrySendError,
+};
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use crate::signal::noise::{SlowAxis, FILL_PIECE};
@@ -372,6 +376,9 @@ struct Chunk {
     sx: [Vec<f64>; 3],
     lp: [Vec<f64>; 3],
     len: usize,
+    /// Whether the thread drew the chunk's white noise (else it is the consumer's to draw,
+    /// [`Share`]; a chunk that carries nothing else then has no buffers: a marker).
+    white: bool,
 }
 
 /// Samples per chunk drawn ahead: large enough that handing a chunk over costs little
@@ -432,24 +439,101 @@ pub(crate) enum Randoms {
 pub(crate) type Producer =
     Box<dyn FnMut([&mut [f64]; 3], [&mut [f64]; 3], &mut [Vec<f64>; 3], usize, bool) + Send>;
 
+/// The steps of the consumer's part of the white noise ([`Share`]): it draws the white
+/// noise of k chunks in every 32, k = 0 … 32.
+pub(crate) const SHARE_STEPS: u32 = 32;
+
 /// The consumer's part of the white noise when a drawing thread runs: it draws the white
-/// noise of `per_eight` chunks in every eight ([`Share::is_consumers`]) itself, from
-/// `source`, a [`RandomSource::white_only`] of the run's. The white noise's segments are
-/// drawn independently ([`crate::stream::segment_key`]), so who draws which changes no
-/// bit.
+/// noise of k chunks in every [`SHARE_STEPS`] ([`Share::is_consumers`]) itself, from
+/// `source`, a [`RandomSource::white_only`] of the run's. The thread reads k as it begins
+/// each chunk and marks the chunk with its choice. With `adapt`, k follows the run: one
+/// step up each time the consumer finds no chunk ready (the thread is the slower), one
+/// down each time the thread finds no free buffer or no room in the queue (the consumer
+/// is). The white noise's segments are drawn independently
+/// ([`crate::stream::segment_key`]), so who draws which — and so k, and when it moves —
+/// changes no bit.
 pub(crate) struct Share {
-    /// Chunks in every eight whose white noise the consumer draws (1 … 8).
-    pub(crate) per_eight: u32,
+    /// k, shared with the thread.
+    pub(crate) steps: ShareSteps,
     /// The consumer's source of white noise.
     pub(crate) source: RandomSource,
 }
 
 impl Share {
-    /// Whether chunk `c`'s white noise is the consumer's: the `per_eight` chunks of each
-    /// eight spread evenly (c mod 8 = r where ⌊(r+1)·k/8⌋ > ⌊r·k/8⌋).
-    fn is_consumers(per_eight: u32, c: u64) -> bool {
-        let r = (c % 8) as u32;
-        (r + 1) * per_eight / 8 > r * per_eight / 8
+    /// Whether chunk `c`'s white noise is the consumer's when it draws that of `k` chunks
+    /// in every [`SHARE_STEPS`], spread evenly (c mod 32 = r where ⌊(r+1)·k/32⌋ > ⌊r·k/32⌋).
+    fn is_consumers(k: u32, c: u64) -> bool {
+        let r = (c % u64::from(SHARE_STEPS)) as u32;
+        (r + 1) * k / SHARE_STEPS > r * k / SHARE_STEPS
+    }
+}
+
+/// A [`Share`]'s k, as both threads see it, and whether it moves.
+#[derive(Clone)]
+pub(crate) struct ShareSteps {
+    /// k now (0 … [`SHARE_STEPS`]).
+    steps: Arc<AtomicU32>,
+    /// Whether k follows the two threads' waits.
+    adapt: bool,
+}
+
+impl ShareSteps {
+    /// k = `k` (at most [`SHARE_STEPS`]) to begin with; moving with the waits when `adapt`.
+    pub(crate) fn new(k: u32, adapt: bool) -> ShareSteps {
+        ShareSteps {
+            steps: Arc::new(AtomicU32::new(k.min(SHARE_STEPS))),
+            adapt,
+        }
+    }
+
+    /// One step more for the consumer (`up`) or less, within 0 … [`SHARE_STEPS`], when k
+    /// adapts.
+    fn step(&self, up: bool) {
+        if self.adapt {
+            let _ = self
+                .steps
+                .fetch_update(Ordering::Relaxed, Ordering::Relaxed, |k| {
+                    if up {
+                        (k < SHARE_STEPS).then_some(k + 1)
+                    } else {
+                        k.checked_sub(1)
+                    }
+                });
+        }
+    }
+
+    /// Whether chunk `c`'s white noise is the consumer's, by k now.
+    fn consumers(&self, c: u64) -> bool {
+        Share::is_consumers(self.steps.load(Ordering::Relaxed), c)
+    }
+}
+
+/// `tx.send(v)`, noting in `share` (one step down) when the queue is full: the consumer is
+/// behind.
+fn send_noting<T>(tx: &SyncSender<T>, v: T, share: Option<&ShareSteps>) -> Result<(), ()> {
+    match tx.try_send(v) {
+        Ok(()) => Ok(()),
+        Err(TrySendError::Full(v)) => {
+            if let Some(s) = share {
+                s.step(false);
+            }
+            tx.send(v).map_err(|_| ())
+        }
+        Err(TrySendError::Disconnected(_)) => Err(()),
+    }
+}
+
+/// `recv_polling(rx)`, noting in `share` (a step `up`, or down) when nothing is there yet.
+fn recv_noting<T>(rx: &Receiver<T>, share: Option<&ShareSteps>, up: bool) -> Result<T, RecvError> {
+    match rx.try_recv() {
+        Ok(v) => Ok(v),
+        Err(TryRecvError::Disconnected) => Err(RecvError),
+        Err(TryRecvError::Empty) => {
+            if let Some(s) = share {
+                s.step(up);
+            }
+            recv_polling(rx)
+        }
     }
 }
 
@@ -467,14 +551,13 @@ pub(crate) struct Ahead {
     /// The slow noise is zero throughout and the thread leaves it out
     /// ([`Ahead::with_zero_slow`]).
     zero_slow: bool,
-    /// The run's length, in samples.
-    total: u64,
     /// The index of the next chunk to take.
     next: u64,
     /// The consumer's part of the white noise (`None`: the thread draws it all).
     share: Option<Box<Share>>,
-    /// The consumer's own buffer for the chunks the thread does not send
-    /// ([`Ahead::own_buffer`]), while `cur` is not one of them.
+    /// The consumer's own buffer for the chunks whose white noise is its own and that
+    /// carry nothing else (the thread sends a marker for those), while `cur` is not one of
+    /// them.
     spare: Chunk,
 }
 
@@ -484,7 +567,8 @@ impl Ahead {
     /// [`RandomSource::lp_draws`], `sx` whether `produce` fills `sx`, `modelled` whether it
     /// puts the model output there (not the slow noise); `share`, when given, the white
     /// noise of the chunks the consumer draws itself (then `produce` is called for those
-    /// with `white` false, and, when the chunks carry no `sx`, they are not sent).
+    /// with `white` false, and, when the chunks carry no `sx`, a marker without buffers is
+    /// sent in their place).
     pub(crate) fn start(
         total: u64,
         lp_draws: [usize; 3],
@@ -493,10 +577,7 @@ impl Ahead {
         share: Option<Share>,
         mut produce: Producer,
     ) -> Ahead {
-        debug_assert!(share
-            .as_ref()
-            .is_none_or(|s| (1..=8).contains(&s.per_eight)));
-        let per_eight = share.as_ref().map_or(0, |s| s.per_eight);
+        let steps = share.as_ref().map(|s| s.steps.clone());
         let (full_tx, full) = sync_channel::<Chunk>(AHEAD_DEPTH);
         let (empty, empty_rx) = channel::<Chunk>();
         for _ in 0..=AHEAD_DEPTH {
@@ -514,9 +595,9 @@ impl Ahead {
                     }
                     let m = left.min(AHEAD_CHUNK as u64) as usize;
                     left -= m as u64;
-                    let white = !Share::is_consumers(per_eight, c);
+                    let white = !steps.as_ref().is_some_and(|s| s.consumers(c));
                     if !white && !sx {
-                        // Nothing of this chunk for the consumer: only move on.
+                        // Nothing of this chunk for the consumer: only move on, and say so.
                         produce(
                             [&mut [], &mut [], &mut []],
                             [&mut [], &mut [], &mut []],
@@ -524,9 +605,16 @@ impl Ahead {
                             m,
                             false,
                         );
+                        let marker = Chunk {
+                            len: m,
+                            ..Chunk::default()
+                        };
+                        if send_noting(&full_tx, marker, steps.as_ref()).is_err() {
+                            break;
+                        }
                         continue;
                     }
-                    let Ok(mut chunk) = recv_polling(&empty_rx) else {
+                    let Ok(mut chunk) = recv_noting(&empty_rx, steps.as_ref(), false) else {
                         break;
                     };
                     for i in 0..3 {
@@ -537,8 +625,8 @@ impl Ahead {
                     let [e0, e1, e2] = eps;
                     let [s0, s1, s2] = sx;
                     produce([e0, e1, e2], [s0, s1, s2], lp, m, white);
-                    chunk.len = m;
-                    if full_tx.send(chunk).is_err() {
+                    (chunk.len, chunk.white) = (m, white);
+                    if send_noting(&full_tx, chunk, steps.as_ref()).is_err() {
                         break;
                     }
                 }
@@ -553,7 +641,6 @@ impl Ahead {
             slow: sx,
             modelled,
             zero_slow: false,
-            total,
             next: 0,
             share: share.map(Box::new),
             spare: Chunk::default(),
@@ -577,6 +664,12 @@ impl Ahead {
 }
 
 impl Ahead {
+    /// The consumer's k now ([`Share`]), when it has a share.
+    #[cfg(test)]
+    pub(crate) fn share_steps(&self) -> Option<Arc<AtomicU32>> {
+        self.share.as_ref().map(|s| Arc::clone(&s.steps.steps))
+    }
+
     /// Whether the thread computes the model output (else only the noise).
     pub(crate) fn modelled(&self) -> bool {
         self.modelled
@@ -669,40 +762,32 @@ impl Ahead {
         (eps, sx)
     }
 
-    /// Whether the consumer draws chunk `c`'s white noise itself.
-    fn consumers(&self, c: u64) -> bool {
-        self.share
-            .as_ref()
-            .is_some_and(|s| Share::is_consumers(s.per_eight, c))
-    }
-
-    /// Whether chunk `c` is the consumer's own buffer (its white noise is the consumer's
-    /// and it carries nothing else, so the thread does not send it).
-    fn own_buffer(&self, c: u64) -> bool {
-        !self.slow && self.consumers(c)
+    /// Whether `chunk` is the consumer's own buffer (or the thread's marker for one): its
+    /// white noise is the consumer's and it carries nothing else.
+    fn own_buffer(&self, chunk: &Chunk) -> bool {
+        !self.slow && !chunk.white
     }
 
     /// Hands the used chunk back to the thread (or keeps it, when it was the consumer's
-    /// own) and takes the next one: from the thread, or, for a chunk whose white noise is
-    /// the consumer's and that carries nothing else, the consumer's own buffer; the
-    /// consumer then draws that chunk's white noise into it.
+    /// own) and takes the next one from the thread; for the thread's marker of a chunk
+    /// whose white noise is the consumer's and that carries nothing else, the consumer's
+    /// own buffer in its place. The consumer then draws the white noise of a chunk the
+    /// thread left it.
     fn next_chunk(&mut self) {
         let c = self.next;
         self.next += 1;
-        let mut next = if self.own_buffer(c) {
-            let m = (self.total - c * AHEAD_CHUNK as u64).min(AHEAD_CHUNK as u64) as usize;
-            let mut spare = std::mem::take(&mut self.spare);
-            spare.len = m;
-            spare
-        } else {
-            recv_polling(
-                self.full
-                    .get_mut()
-                    .expect("never locked, so never poisoned"),
-            )
-            .expect("the random-draw thread ended before the run did")
-        };
-        if self.consumers(c) {
+        let full = self
+            .full
+            .get_mut()
+            .expect("never locked, so never poisoned");
+        let mut next = recv_noting(full, self.share.as_ref().map(|s| &s.steps), true)
+            .expect("the random-draw thread ended before the run did");
+        if self.own_buffer(&next) {
+            let m = next.len;
+            next = std::mem::take(&mut self.spare);
+            (next.len, next.white) = (m, false);
+        }
+        if !next.white {
             let share = self.share.as_mut().expect("a share");
             let m = next.len;
             share.source.seek_white(c * AHEAD_CHUNK as u64);
@@ -714,7 +799,7 @@ impl Ahead {
             share.source.draw_white([e0, e1, e2], lp, m);
         }
         let used = std::mem::replace(&mut self.cur, next);
-        if c > 0 && self.own_buffer(c - 1) {
+        if c > 0 && self.own_buffer(&used) {
             self.spare = used;
         } else {
             // The thread may have finished the run's draws and gone.
@@ -791,18 +876,40 @@ mod tests {
 
     #[test]
     fn the_consumers_chunks_are_spread_evenly() {
-        for k in 0..=8u32 {
-            let mine: Vec<u64> = (0..8).filter(|&c| Share::is_consumers(k, c)).collect();
-            assert_eq!(mine.len(), k as usize, "{k} of eight");
+        let n = u64::from(SHARE_STEPS);
+        for k in 0..=SHARE_STEPS {
+            let mine: Vec<u64> = (0..n).filter(|&c| Share::is_consumers(k, c)).collect();
+            assert_eq!(mine.len(), k as usize, "{k} of {n}");
             // Spread: no two gaps between the consumer's chunks differ by more than one.
             if k >= 2 {
                 let gaps: Vec<u64> = mine.windows(2).map(|w| w[1] - w[0]).collect();
                 let (lo, hi) = (gaps.iter().min().unwrap(), gaps.iter().max().unwrap());
                 assert!(hi - lo <= 1, "{k}: {mine:?}");
             }
-            // And the same in every eight.
-            assert!((0..64).all(|c| Share::is_consumers(k, c) == Share::is_consumers(k, c % 8)));
+            // And the same in every 32.
+            assert!((0..8 * n).all(|c| Share::is_consumers(k, c) == Share::is_consumers(k, c % n)));
         }
+    }
+
+    #[test]
+    fn a_share_steps_within_its_bounds_and_only_when_it_adapts() {
+        let steps = ShareSteps::new;
+        let at = |s: &ShareSteps| s.steps.load(Ordering::Relaxed);
+        let s = steps(SHARE_STEPS - 1, true);
+        s.step(true);
+        assert_eq!(at(&s), SHARE_STEPS);
+        s.step(true);
+        assert_eq!(at(&s), SHARE_STEPS, "no more than all");
+        let s = steps(1, true);
+        s.step(false);
+        s.step(false);
+        assert_eq!(at(&s), 0, "no fewer than none");
+        assert_eq!(at(&steps(SHARE_STEPS + 5, true)), SHARE_STEPS);
+        let s = steps(7, false);
+        s.step(true);
+        s.step(false);
+        s.step(false);
+        assert_eq!(at(&s), 7, "fixed");
     }
 
     #[test]

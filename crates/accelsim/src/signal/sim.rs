@@ -20,7 +20,9 @@ use nalgebra::Vector3;
 use crate::model::equations::{eq3, evaluate, ModelForm, Prepared};
 use crate::model::part::Part;
 use crate::signal::chain::{clamp_fast, Filter, Temperature};
-use crate::signal::draws::{Ahead, Producer, RandomSource, Randoms, Share};
+use crate::signal::draws::{
+    Ahead, Producer, RandomSource, Randoms, Share, ShareSteps, SHARE_STEPS,
+};
 use crate::signal::lowpass::LowPass;
 use crate::signal::noise::{turn_on_bias, SlowAxis, SlowNoise};
 use crate::signal::onepole;
@@ -241,7 +243,7 @@ impl<S: Scenario> Simulator<S> {
             }
             (full, _) => {
                 let share = consumer_share(&src, full.is_some());
-                noise_ahead(src, share, self.total, full.is_some())
+                noise_ahead(src, (share, true), self.total, full.is_some())
             }
         };
         self.randoms = Randoms::Ahead(Box::new(ahead));
@@ -926,18 +928,18 @@ fn modelled_inputs<S: Scenario + Send + 'static>(
 }
 
 /// The drawing thread of [`AheadWork::Noise`] for a run of `total` samples: the slow noise
-/// and the white noise of the chunks that are not the consumer's (`per_eight` in each
-/// eight, [`Share`], drawn by the consumer in line). `slow` whether the run has the
-/// slow-noise stage (the full chain); slow noise that is zero throughout
-/// ([`RandomSource::slow_is_zero`]) the thread only moves on, and the consumer takes zeros
-/// for it ([`Ahead::with_zero_slow`]).
-fn noise_ahead(mut src: RandomSource, per_eight: u32, total: u64, slow: bool) -> Ahead {
+/// and the white noise of the chunks that are not the consumer's (`k` in each
+/// [`SHARE_STEPS`] to begin with, moving during the run when `adapt`: [`Share`]; drawn by
+/// the consumer in line). `slow` whether the run has the slow-noise stage (the full
+/// chain); slow noise that is zero throughout ([`RandomSource::slow_is_zero`]) the thread
+/// only moves on, and the consumer takes zeros for it ([`Ahead::with_zero_slow`]).
+fn noise_ahead(mut src: RandomSource, (k, adapt): (u32, bool), total: u64, slow: bool) -> Ahead {
     let lp_draws = src.lp_draws();
     // Slow noise that is zero throughout is left out of the chunks: the consumer takes a
     // block of zeros instead (the same values, none written or read across threads).
     let zero_slow = slow && src.slow_is_zero();
-    let share = (per_eight > 0).then(|| Share {
-        per_eight,
+    let share = Some(Share {
+        steps: ShareSteps::new(k, adapt),
         source: src.white_only(),
     });
     if zero_slow {
@@ -962,22 +964,25 @@ fn noise_ahead(mut src: RandomSource, per_eight: u32, total: u64, slow: bool) ->
 const REST_NS: (f64, f64) = (2.7 + 1.0, 0.7 + 1.0);
 
 /// What the drawing thread's work costs against the same work on one thread: its normals
-/// took 1.6× the profile samples with two threads (as writing lines the other core has
-/// just read would make them), and of the consumer's shares 0 … 4 of eight, 2 was the fastest for the
-/// default ADXL335 run to /dev/null, which this factor picks (docs/BENCHMARKS.md, 2026-12-25).
+/// took 1.6× the profile samples with two threads at some hours (as writing lines the
+/// other core has just read would make them) and 1.0× at others; of the consumer's shares
+/// 0 … 4 of eight, 2 was the fastest for the default ADXL335 run to /dev/null at a slow
+/// hour, which this factor picks (docs/BENCHMARKS.md, 2026-12-25). Only the share's start:
+/// it moves during the run to whatever evens the threads' waits ([`Share`]).
 const AHEAD_COST_FACTOR: f64 = 1.3;
 
-/// With [`AheadWork::Noise`]: how many chunks in each eight the consumer draws the white
-/// noise of itself ([`Share`]; 0: none, the drawing thread takes all of it beside all the
-/// slow noise), chosen so that the two threads' shares of the work, by
-/// [`RandomSource::costs_ns`], [`REST_NS`] and [`AHEAD_COST_FACTOR`], are as even as they
-/// can be. Only the division of the work depends on it, never the samples.
+/// With [`AheadWork::Noise`]: how many chunks in each [`SHARE_STEPS`] the consumer draws
+/// the white noise of itself at the start of the run ([`Share`]; 0: none, the drawing
+/// thread takes all of it beside all the slow noise), chosen so that the two threads'
+/// shares of the work, by [`RandomSource::costs_ns`], [`REST_NS`] and
+/// [`AHEAD_COST_FACTOR`], are as even as they can be. Only the division of the work
+/// depends on it, never the samples.
 fn consumer_share(src: &RandomSource, full: bool) -> u32 {
     let (white, slow) = src.costs_ns();
     let rest = if full { REST_NS.0 } else { REST_NS.1 };
     let mut best = (f64::INFINITY, 0);
-    for k in 0..=8u32 {
-        let f = f64::from(k) / 8.0;
+    for k in 0..=SHARE_STEPS {
+        let f = f64::from(k) / f64::from(SHARE_STEPS);
         let ahead = AHEAD_COST_FACTOR * (slow + (1.0 - f) * white);
         let here = rest + f * white;
         let worse = ahead.max(here);
@@ -1379,16 +1384,16 @@ mod tests {
         }
         // Divisions of the white noise between the threads other than the balance's:
         // the consumer's own chunks then carry nothing from the thread.
-        for per_eight in [0, 1, 3, 8] {
+        for k in [0, 5, 12, 32] {
             let mut s = make(None);
             let Randoms::Inline(src) = std::mem::replace(&mut s.randoms, Randoms::Taken) else {
                 unreachable!("not drawn ahead")
             };
-            s.randoms = Randoms::Ahead(Box::new(noise_ahead(src, per_eight, s.total, true)));
+            s.randoms = Randoms::Ahead(Box::new(noise_ahead(src, (k, false), s.total, true)));
             let got = bits(&collect(s, 777));
             assert!(
                 got == want,
-                "anti-alias {anti_alias}, consumer's share {per_eight}/8"
+                "anti-alias {anti_alias}, consumer's share {k}/32"
             );
         }
     }
@@ -1452,8 +1457,8 @@ mod tests {
 
     #[test]
     fn the_balance_gives_the_shares_the_docs_quote() {
-        // CHANGELOG and docs/BENCHMARKS.md quote these: 2 of eight for the catalog's
-        // ADXL335 (no slow term), 5 with instability and random walk on every axis.
+        // docs/BENCHMARKS.md quotes these starting shares: 9 of 32 for the catalog's
+        // ADXL335 (no slow term), 21 with instability and random walk on every axis.
         let share = |s: &Simulator<Still>| match &s.randoms {
             Randoms::Inline(src) => consumer_share(src, s.full.is_some()),
             _ => unreachable!("not drawn ahead"),
@@ -1470,35 +1475,102 @@ mod tests {
         };
         let still = Still::new(Orientation::default(), 9.81);
         let plain = Simulator::new(Part::new(&p, Instance::Typical), still, cfg).unwrap();
-        assert_eq!(share(&plain), 2);
-        assert_eq!(share(&long_full(1.0, false, None)), 5);
+        assert_eq!(share(&plain), 9);
+        assert_eq!(share(&long_full(1.0, false, None)), 21);
     }
 
     #[test]
     fn every_division_of_the_white_noise_between_threads_gives_the_same_bits() {
         // The drawing thread takes the slow noise and the white noise of all but the
         // consumer's chunks (the consumer draws those in line, from their own segments'
-        // streams): every share 0 … 8 of eight, with and without the 4-pole anti-alias
-        // filter (several draws per sample on its axes), the caller's chunks straddling
-        // the thread's (40 000 and 777 samples), and a run that ends inside a chunk.
+        // streams): fixed shares from none to all of 32, and the share adapting to the
+        // threads' waits from either end, with and without the 4-pole anti-alias filter
+        // (several draws per sample on its axes), the caller's chunks straddling the
+        // thread's (40 000 and 777 samples), and a run that ends inside a chunk.
         for anti_alias in [false, true] {
             let want = bits(&collect(long_full(70.0, anti_alias, None), 4096));
             assert!(!want.len().is_multiple_of(crate::signal::draws::AHEAD_CHUNK));
-            for per_eight in 0..=8 {
+            let fixed = [0, 1, 3, 4, 8, 13, 16, 24, 31, 32].map(|k| (k, false));
+            for share in fixed.into_iter().chain([(0, true), (SHARE_STEPS, true)]) {
                 for chunk in [40_000, 777] {
                     let mut s = long_full(70.0, anti_alias, None);
                     let Randoms::Inline(src) = std::mem::replace(&mut s.randoms, Randoms::Taken)
                     else {
                         unreachable!()
                     };
-                    s.randoms =
-                        Randoms::Ahead(Box::new(noise_ahead(src, per_eight, s.total, true)));
+                    s.randoms = Randoms::Ahead(Box::new(noise_ahead(src, share, s.total, true)));
                     let got = bits(&collect(s, chunk));
                     assert!(
                         got == want,
-                        "anti-alias {anti_alias}, consumer's share {per_eight}/8, chunk {chunk}"
+                        "anti-alias {anti_alias}, consumer's share {share:?} of 32, chunk {chunk}"
                     );
                 }
+            }
+        }
+    }
+
+    /// The catalog's ADXL335 (no slow term: its slow noise is zero throughout), every stage
+    /// on, `seconds` at 1 kHz.
+    fn catalog_adxl335(seconds: f64) -> Simulator<Still> {
+        let p = derive(
+            &crate::spec::catalog::get("adxl335").unwrap().unwrap(),
+            Convention::Datasheet,
+        );
+        let cfg = SimConfig {
+            rate_hz: 1000.0,
+            duration_s: seconds,
+            seed: 6,
+            chain: Chain::full(),
+            ..SimConfig::default()
+        };
+        let still = Still::new(Orientation::default(), 9.81);
+        Simulator::new(Part::new(&p, Instance::Typical), still, cfg).unwrap()
+    }
+
+    #[test]
+    fn a_share_moved_at_any_moment_gives_the_same_bits() {
+        // A third thread sets the consumer's share to arbitrary values while the run goes
+        // on (the drawing thread reads it as it begins each chunk): the samples are those
+        // of the run in line, whatever the timing, with and without slow noise in the
+        // chunks and with the zero slow noise left out of them.
+        use rand::{RngExt, SeedableRng};
+        use std::sync::atomic::Ordering;
+        for (slow, anti_alias) in [(true, false), (true, true), (false, false)] {
+            let make = || {
+                if slow {
+                    long_full(70.0, anti_alias, None)
+                } else {
+                    catalog_adxl335(70.0)
+                }
+            };
+            let want = bits(&collect(make(), 4096));
+            for round in 0..3u64 {
+                let mut s = make();
+                let Randoms::Inline(src) = std::mem::replace(&mut s.randoms, Randoms::Taken) else {
+                    unreachable!()
+                };
+                let ahead = noise_ahead(src, (8, false), s.total, true);
+                let steps = ahead.share_steps().expect("a share");
+                s.randoms = Randoms::Ahead(Box::new(ahead));
+                let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+                let mover = {
+                    let (steps, stop) =
+                        (std::sync::Arc::clone(&steps), std::sync::Arc::clone(&stop));
+                    std::thread::spawn(move || {
+                        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(round);
+                        while !stop.load(Ordering::Relaxed) {
+                            steps.store(rng.random_range(0..=SHARE_STEPS), Ordering::Relaxed);
+                            std::thread::yield_now();
+                        }
+                    })
+                };
+                let got = bits(&collect(s, 777));
+                stop.store(true, Ordering::Relaxed);
+                mover.join().unwrap();
+                assert!(
+                    got == want,
+                    "slow {slow}, anti-alias {anti_alias}, round {round}"
+                );
             }
         }
     }

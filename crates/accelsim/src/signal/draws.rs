@@ -17,7 +17,7 @@
 //! before it. Every other stream is consumed in the same order either way, so the samples
 //! are the same bits at any thread count.
 
-use std::sync::atomic::{AtomicU32, Ordering};
+use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
 use std::sync::mpsc::{
     channel, sync_channel, Receiver, RecvError, Sender, SyncSender, TryRecvError, TrySendError,
 };
@@ -446,10 +446,11 @@ pub(crate) const SHARE_STEPS: u32 = 32;
 /// The consumer's part of the white noise when a drawing thread runs: it draws the white
 /// noise of k chunks in every [`SHARE_STEPS`] ([`Share::is_consumers`]) itself, from
 /// `source`, a [`RandomSource::white_only`] of the run's. The thread reads k as it begins
-/// each chunk and marks the chunk with its choice. With `adapt`, k follows the run: one
-/// step up each time the consumer finds no chunk ready (the thread is the slower), one
-/// down each time the thread finds no free buffer or no room in the queue (the consumer
-/// is). The white noise's segments are drawn independently
+/// each chunk and marks the chunk with its choice. With `adapt`, k follows the run: both
+/// threads add up the time they wait for the other (the consumer for a chunk, the thread
+/// for a free buffer or room in the queue), and after every [`SHARE_WINDOW`] chunks the
+/// consumer moves k one step towards itself if it waited the longer (the thread is the
+/// slower), one step away if the thread did. The white noise's segments are drawn independently
 /// ([`crate::stream::segment_key`]), so who draws which — and so k, and when it moves —
 /// changes no bit.
 pub(crate) struct Share {
@@ -468,13 +469,31 @@ impl Share {
     }
 }
 
-/// A [`Share`]'s k, as both threads see it, and whether it moves.
+/// Chunks between two moves of an adapting [`Share`]'s k: enough that each side's waits
+/// over them are a fair measure of which side is the slower (the queue holds
+/// [`AHEAD_DEPTH`]), few enough that k finds the balance within the first few hundred
+/// of a long run's chunks.
+const SHARE_WINDOW: u64 = 8;
+
+/// Which thread waits ([`ShareSteps::waited`]).
+#[derive(Clone, Copy)]
+enum Side {
+    /// The drawing thread, for a free buffer or room in the queue.
+    Thread = 0,
+    /// The consumer, for a chunk.
+    Consumer = 1,
+}
+
+/// A [`Share`]'s k, as both threads see it, whether it moves, and the threads' waits since
+/// it last moved.
 #[derive(Clone)]
 pub(crate) struct ShareSteps {
     /// k now (0 … [`SHARE_STEPS`]).
     steps: Arc<AtomicU32>,
     /// Whether k follows the two threads' waits.
     adapt: bool,
+    /// ns each [`Side`] waited for the other since k last moved.
+    waited: Arc<[AtomicU64; 2]>,
 }
 
 impl ShareSteps {
@@ -483,6 +502,7 @@ impl ShareSteps {
         ShareSteps {
             steps: Arc::new(AtomicU32::new(k.min(SHARE_STEPS))),
             adapt,
+            waited: Arc::new([AtomicU64::new(0), AtomicU64::new(0)]),
         }
     }
 
@@ -502,37 +522,64 @@ impl ShareSteps {
         }
     }
 
+    /// Adds a wait of `side` for the other.
+    fn note(&self, side: Side, waited: Duration) {
+        if self.adapt {
+            let ns = u64::try_from(waited.as_nanos()).unwrap_or(u64::MAX);
+            self.waited[side as usize].fetch_add(ns, Ordering::Relaxed);
+        }
+    }
+
+    /// Moves k one step towards the side that waited the less since the last move (the
+    /// slower side: it is given less of the white noise), and starts the count afresh.
+    fn rebalance(&self) {
+        if self.adapt {
+            let thread = self.waited[Side::Thread as usize].swap(0, Ordering::Relaxed);
+            let consumer = self.waited[Side::Consumer as usize].swap(0, Ordering::Relaxed);
+            if thread != consumer {
+                self.step(consumer > thread);
+            }
+        }
+    }
+
     /// Whether chunk `c`'s white noise is the consumer's, by k now.
     fn consumers(&self, c: u64) -> bool {
         Share::is_consumers(self.steps.load(Ordering::Relaxed), c)
     }
 }
 
-/// `tx.send(v)`, noting in `share` (one step down) when the queue is full: the consumer is
-/// behind.
+/// `tx.send(v)`, noting in `share` how long the thread waited when the queue was full.
 fn send_noting<T>(tx: &SyncSender<T>, v: T, share: Option<&ShareSteps>) -> Result<(), ()> {
     match tx.try_send(v) {
         Ok(()) => Ok(()),
         Err(TrySendError::Full(v)) => {
+            let t = Instant::now();
+            let sent = tx.send(v).map_err(|_| ());
             if let Some(s) = share {
-                s.step(false);
+                s.note(Side::Thread, t.elapsed());
             }
-            tx.send(v).map_err(|_| ())
+            sent
         }
         Err(TrySendError::Disconnected(_)) => Err(()),
     }
 }
 
-/// `recv_polling(rx)`, noting in `share` (a step `up`, or down) when nothing is there yet.
-fn recv_noting<T>(rx: &Receiver<T>, share: Option<&ShareSteps>, up: bool) -> Result<T, RecvError> {
+/// `recv_polling(rx)`, noting in `share` how long `side` waited when nothing was there yet.
+fn recv_noting<T>(
+    rx: &Receiver<T>,
+    share: Option<&ShareSteps>,
+    side: Side,
+) -> Result<T, RecvError> {
     match rx.try_recv() {
         Ok(v) => Ok(v),
         Err(TryRecvError::Disconnected) => Err(RecvError),
         Err(TryRecvError::Empty) => {
+            let t = Instant::now();
+            let got = recv_polling(rx);
             if let Some(s) = share {
-                s.step(up);
+                s.note(side, t.elapsed());
             }
-            recv_polling(rx)
+            got
         }
     }
 }
@@ -614,7 +661,7 @@ impl Ahead {
                         }
                         continue;
                     }
-                    let Ok(mut chunk) = recv_noting(&empty_rx, steps.as_ref(), false) else {
+                    let Ok(mut chunk) = recv_noting(&empty_rx, steps.as_ref(), Side::Thread) else {
                         break;
                     };
                     for i in 0..3 {
@@ -780,8 +827,14 @@ impl Ahead {
             .full
             .get_mut()
             .expect("never locked, so never poisoned");
-        let mut next = recv_noting(full, self.share.as_ref().map(|s| &s.steps), true)
+        let steps = self.share.as_ref().map(|s| &s.steps);
+        let mut next = recv_noting(full, steps, Side::Consumer)
             .expect("the random-draw thread ended before the run did");
+        if (c + 1).is_multiple_of(SHARE_WINDOW) {
+            if let Some(s) = steps {
+                s.rebalance();
+            }
+        }
         if self.own_buffer(&next) {
             let m = next.len;
             next = std::mem::take(&mut self.spare);
@@ -905,7 +958,21 @@ mod tests {
         s.step(false);
         assert_eq!(at(&s), 0, "no fewer than none");
         assert_eq!(at(&steps(SHARE_STEPS + 5, true)), SHARE_STEPS);
+        // Towards the side that waited the less; no move when they waited alike.
+        let ms = Duration::from_millis;
+        let s = steps(10, true);
+        s.note(Side::Consumer, ms(3));
+        s.note(Side::Thread, ms(1));
+        s.rebalance();
+        assert_eq!(at(&s), 11, "the consumer waited the longer: it takes more");
+        s.note(Side::Thread, ms(2));
+        s.rebalance();
+        assert_eq!(at(&s), 10, "the count starts afresh after each move");
+        s.rebalance();
+        assert_eq!(at(&s), 10, "no waits, no move");
         let s = steps(7, false);
+        s.note(Side::Consumer, ms(3));
+        s.rebalance();
         s.step(true);
         s.step(false);
         s.step(false);

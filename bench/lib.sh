@@ -28,3 +28,8 @@ print_machine() {
     # New files need free memory: with the page cache full, writing one waits on reclaim.
     echo "memory:  $(free -m | awk '/^Mem:/ {print $7 " MiB available, " $6 " MiB buffers and page cache"}')"
 }
+
+msps() { # N WALL: N samples in WALL seconds as M samples/s, or n/a for a wall time of 0
+    # (GNU time's %e counts in hundredths: a run under 5 ms reads 0.00)
+    awk -v n="$1" -v w="$2" 'BEGIN { if (w > 0) printf "%.1f", n / w / 1e6; else printf "n/a" }'
+}

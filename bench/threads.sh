@@ -44,8 +44,8 @@ timed() { # CASE CMD...
     /usr/bin/time -f '%e %U %S' -o "$WORK/t" "$@" 2>/dev/null >/dev/null
     read -r wall user sys <"$WORK/t"
     printf '%s\t%s\t%s\n' "$case" "$wall" "$(echo "$user + $sys" | bc -l)" >>"$RES"
-    printf '  %-12s %7.2f s  %6.1f M samples/s  CPU %6.2f s\n' "$case" "$wall" \
-        "$(echo "$N / $wall / 1000000" | bc -l)" "$(echo "$user + $sys" | bc -l)"
+    printf '  %-12s %7.2f s  %6s M samples/s  CPU %6.2f s\n' "$case" "$wall" \
+        "$(msps "$N" "$wall")" "$(echo "$user + $sys" | bc -l)"
 }
 one() { # CASE
     local c=$1 t=${1:1:1} extra=() f
@@ -87,7 +87,10 @@ print(f"{'case':12} {'median s':>9} {'M samples/s':>12} {'median CPU s':>13} {'f
       "  speed-up over t1: of medians, of fastest")
 for c, v in rows.items():
     base = "t1-" + c.split("-")[1]
-    up = f"{med[base] / med[c]:.2f}, {low[base] / low[c]:.2f}" if base in med else ""
-    print(f"{c:12} {med[c]:9.2f} {n / med[c] / 1e6:12.1f} "
+    # GNU time counts in hundredths: a wall time of 0 (a run under 5 ms) has no rate.
+    up = (f"{med[base] / med[c]:.2f}, {low[base] / low[c]:.2f}"
+          if base in med and med[c] > 0 and low[c] > 0 else "")
+    rate = f"{n / med[c] / 1e6:12.1f}" if med[c] > 0 else f"{'n/a':>12}"
+    print(f"{c:12} {med[c]:9.2f} {rate} "
           f"{statistics.median(x for _, x in v):13.2f} {low[c]:10.2f}  {up}")
 PY

@@ -52,8 +52,8 @@ timed() { # CASE CMD... : run under GNU time, record wall and peak RSS
     /usr/bin/time -f '%e %M %U %S' -o "$WORK/t" "$@" 2>/dev/null >/dev/null
     read -r wall rss user sys <"$WORK/t"
     printf '%s\t%s\t%s\t%s\n' "$case" "$wall" "$rss" "$(echo "$user + $sys" | bc -l)" >>"$RES"
-    printf '  %-20s %8.2f s %8.1f M samples/s  CPU %6.2f s  peak RSS %7d KB\n' "$case" "$wall" \
-        "$(echo "$N / $wall / 1000000" | bc -l)" "$(echo "$user + $sys" | bc -l)" "$rss"
+    printf '  %-20s %8.2f s %8s M samples/s  CPU %6.2f s  peak RSS %7d KB\n' "$case" "$wall" \
+        "$(msps "$N" "$wall")" "$(echo "$user + $sys" | bc -l)" "$rss"
 }
 dd_bs() { # CASE: dd's block size for a dd case
     case $1 in dd64k-*) echo 64k ;; *) echo 1M ;; esac
@@ -100,11 +100,13 @@ n = int(sys.argv[2])
 med = {c: statistics.median(w for w, _, _ in v) for c, v in rows.items()}
 cpu = {c: statistics.median(x for _, _, x in v) for c, v in rows.items()}
 print(f"{'case':20} {'median s':>9} {'M samples/s':>12} {'median CPU s':>13} {'max RSS KB':>11}")
+# GNU time counts in hundredths: a wall time of 0 (a run under 5 ms) has no rate or ratio.
 for c, v in rows.items():
-    print(f"{c:20} {med[c]:9.2f} {n / med[c] / 1e6:12.1f} {cpu[c]:13.2f} {max(r for _, r, _ in v):11d}")
+    rate = f"{n / med[c] / 1e6:12.1f}" if med[c] > 0 else f"{'n/a':>12}"
+    print(f"{c:20} {med[c]:9.2f} {rate} {cpu[c]:13.2f} {max(r for _, r, _ in v):11d}")
 print()
 def ratio(a, b, what):
-    if a in med and b in med:
+    if a in med and b in med and med[a] > 0:
         print(f"  {what}: {med[b] / med[a]:.2f}")
 ratio("npy-new", "dd-new", "NPY new / dd new (throughput ratio)")
 ratio("npy-replace", "dd-replace", "NPY replace / dd replace")

@@ -450,9 +450,9 @@ pub(crate) const SHARE_STEPS: u32 = 32;
 /// threads add up the time they wait for the other (the consumer for a chunk, the thread
 /// for a free buffer or room in the queue), and after every [`SHARE_WINDOW`] chunks the
 /// consumer moves k one step towards itself if it waited the longer (the thread is the
-/// slower), one step away if the thread did. The white noise's segments are drawn independently
-/// ([`crate::stream::segment_key`]), so who draws which — and so k, and when it moves —
-/// changes no bit.
+/// slower), one step away if the thread did. The white noise's segments are drawn
+/// independently ([`crate::stream::segment_key`]), so who draws which — and so k, and when
+/// it moves — changes no bit.
 pub(crate) struct Share {
     /// k, shared with the thread.
     pub(crate) steps: ShareSteps,
@@ -530,8 +530,9 @@ impl ShareSteps {
         }
     }
 
-    /// Moves k one step towards the side that waited the less since the last move (the
-    /// slower side: it is given less of the white noise), and starts the count afresh.
+    /// Gives the side that waited the less since the last move (the slower side) one step
+    /// less of the white noise (k down for the consumer, up for the thread), and starts
+    /// the count afresh.
     fn rebalance(&self) {
         if self.adapt {
             let thread = self.waited[Side::Thread as usize].swap(0, Ordering::Relaxed);

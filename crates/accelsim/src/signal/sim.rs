@@ -1463,19 +1463,7 @@ mod tests {
             Randoms::Inline(src) => consumer_share(src, s.full.is_some()),
             _ => unreachable!("not drawn ahead"),
         };
-        let p = derive(
-            &crate::spec::catalog::get("adxl335").unwrap().unwrap(),
-            Convention::Datasheet,
-        );
-        let cfg = SimConfig {
-            rate_hz: 1000.0,
-            duration_s: 1.0,
-            chain: Chain::full(),
-            ..SimConfig::default()
-        };
-        let still = Still::new(Orientation::default(), 9.81);
-        let plain = Simulator::new(Part::new(&p, Instance::Typical), still, cfg).unwrap();
-        assert_eq!(share(&plain), 9);
+        assert_eq!(share(&catalog_adxl335(1.0)), 9);
         assert_eq!(share(&long_full(1.0, false, None)), 21);
     }
 
